@@ -1,0 +1,15 @@
+# Default: all five scenes, sized for a 2-core CPU (see README, "Default config and its trade-offs").
+scenes: [building, room, forest, corridor, city]
+scenes_dir: scenes
+grid_subsample: 2          # every 2nd grid line: about a quarter of each paper grid
+render: {height: 64, width: 128, spp: 64, max_depth: 5, seed: 0}
+capture: {grid_shards: 2}
+heldout: {count: 20, seed: 7}
+training:
+  encoding: ldr
+  device: auto
+  seed: 0
+  checkpoint_every: 10
+  cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 60, lr: 0.0005}
+  cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 30, lr: 0.0005}
+evaluation: {bootstrap_samples: 2000, lpips_net: alex}

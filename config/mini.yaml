@@ -1,0 +1,15 @@
+# CI smoke: the whole DAG in a few minutes on two cores; tiny maps, sparse grids, few steps.
+scenes: [building, corridor]
+scenes_dir: scenes
+grid_subsample: 4
+render: {height: 32, width: 64, spp: 4, max_depth: 3, seed: 0}
+capture: {grid_shards: 2}
+heldout: {count: 4, seed: 7}
+training:
+  encoding: ldr
+  device: cpu
+  seed: 0
+  checkpoint_every: 2
+  cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
+  cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
+evaluation: {bootstrap_samples: 200, lpips_net: alex}

@@ -1,0 +1,16 @@
+# The paper's scale (section 3.4): 512x256 maps, the paper's grids and probe counts, Adam 5e-4,
+# batch 32 / 16 and 16 384 / 8 192 epochs. Meant for a GPU or a cluster, not for a laptop.
+scenes: [building, room, forest, corridor, city]
+scenes_dir: scenes
+grid_subsample: 1
+render: {height: 256, width: 512, spp: 64, max_depth: 6, seed: 0}
+capture: {grid_shards: 16}
+heldout: {count: 200, seed: 7}
+training:
+  encoding: ldr
+  device: auto
+  seed: 0
+  checkpoint_every: 256
+  cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
+  cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
+evaluation: {bootstrap_samples: 10000, lpips_net: alex}

@@ -1,0 +1,9 @@
+# For conda users (and Snakemake's --use-conda). pip users: `make setup` (see README.md).
+# Mitsuba's LLVM backend also needs a system libLLVM >= 17 (Debian/Ubuntu: apt-get install libllvm19).
+name: probeinterp
+channels: [conda-forge]
+dependencies:
+  - python=3.11
+  - pip
+  - pip:
+      - -e .[test]

@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Set up probe-interp on a Debian/Ubuntu machine: the system LLVM that Mitsuba's fast backend needs,
+# then a virtual environment (.venv, unless one is active) with the pinned Python packages.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+have_llvm() { ls /usr/lib/*/libLLVM.so.1[7-9]* /usr/lib/*/libLLVM-1[7-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* \
+                 /usr/lib/llvm-1[7-9]/lib/libLLVM*.so* >/dev/null 2>&1; }
+if ! have_llvm; then
+  if [ "$(id -u)" = 0 ]; then SUDO=""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then SUDO="sudo"; else
+    echo "setup: Mitsuba's llvm_ad_rgb variant needs libLLVM >= 17, and I cannot install it without root." >&2
+    echo "setup: run 'sudo apt-get install libllvm19' (or set DRJIT_LIBLLVM_PATH to a libLLVM.so >= 17), then retry." >&2
+    exit 1
+  fi
+  echo "setup: installing libllvm19 for Mitsuba's LLVM backend"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libllvm19 >/dev/null
+fi
+
+VENV="${VIRTUAL_ENV:-.venv}"
+if [ ! -x "$VENV/bin/python" ]; then
+  python3 -m venv "$VENV"
+fi
+"$VENV/bin/python" -m pip install -q --upgrade pip
+# torch/torchvision pins match the wheels this project is tested with (see pyproject.toml)
+"$VENV/bin/python" -m pip install -q -e ".[test]"
+"$VENV/bin/python" -c "import probeinterp.backend as b; b.mitsuba(); print('setup: Mitsuba', b.VARIANT, 'with', b.configure_llvm())"
+touch "$VENV/.probeinterp-installed"

@@ -1,0 +1,65 @@
+"""Figures in the paper's layout: scenes (Fig 5) and triangulations (Fig 3)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .config import Scene  # noqa: E402
+from .panorama import read_exr, to_ldr  # noqa: E402
+from .triangulation import Triangulation  # noqa: E402
+
+
+def _grid_of_axes(count: int, cols: int, size: tuple[float, float]):
+    rows = int(np.ceil(count / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(size[0] * cols, size[1] * rows), squeeze=False)
+    for ax in axes.ravel()[count:]:
+        ax.axis("off")
+    return fig, axes.ravel()
+
+
+def save(fig, path: str | Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def plot_triangulations(scenes: list[Scene], triangulations: list[Triangulation], path: str | Path) -> None:
+    """Per scene: ROI, training grid, Delaunay triangles over the probes, and points A-D."""
+    fig, axes = _grid_of_axes(len(scenes), min(3, len(scenes)), (4.5, 4.5))
+    for ax, scene, tri in zip(axes, scenes, triangulations):
+        for polygon in scene.roi_polygons:
+            closed = np.vstack([polygon, polygon[:1]])
+            ax.fill(closed[:, 0], closed[:, 1], color="0.93", zorder=0)
+        grid = np.array(list(scene.grid.values()))
+        ax.scatter(grid[:, 0], grid[:, 1], s=2, color="0.6", label="training grid", zorder=1)
+        ax.triplot(tri.positions[:, 0], tri.positions[:, 1], tri.triangles, color="tab:blue", lw=0.8, zorder=2)
+        ax.scatter(tri.positions[:, 0], tri.positions[:, 1], s=14, color="tab:blue", label="probes", zorder=3)
+        for name, xz in scene.points.items():
+            colour = "tab:green" if name in ("A", "B") else "tab:red"
+            ax.scatter(*xz, marker="*", s=90, color=colour, zorder=4)
+            ax.annotate(name, xz, xytext=(4, 4), textcoords="offset points", fontsize=9, weight="bold")
+        ax.set_title(f"{scene.name}: {len(tri.ids)} probes, {len(tri.triangles)} triangles, {len(grid)} grid points",
+                     fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("z [m]")
+        ax.set_aspect("equal")
+    axes[0].legend(loc="lower left", fontsize=7)
+    save(fig, path)
+
+
+def plot_scenes(names: list[str], panoramas: list[str | Path], exposures: list[float], path: str | Path) -> None:
+    """One LDR panorama per scene (paper Fig 5)."""
+    fig, axes = _grid_of_axes(len(names), 1, (8, 4.2))
+    for ax, name, pano, exposure in zip(axes, names, panoramas, exposures):
+        rgb, position = read_exr(pano)
+        ax.imshow(to_ldr(rgb, exposure), interpolation="bilinear")
+        where = "" if position is None else f" at ({position[0]:.1f}, {position[1]:.1f}, {position[2]:.1f})"
+        ax.set_title(f"{name}{where}", fontsize=10)
+        ax.axis("off")
+    save(fig, path)

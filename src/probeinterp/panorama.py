@@ -1,0 +1,112 @@
+"""Equirectangular panoramas: the direction <-> pixel convention, OpenEXR I/O and the paper's LDR encoding.
+
+Convention (OpenEXR's ImfEnvmap latitude-longitude): row 0 looks up (+y); longitude runs from +pi at the
+left edge to -pi at the right; longitude 0 looks along +z and +pi/2 along +x.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import OpenEXR
+
+HALF_MAX = float(np.finfo(np.float16).max)
+
+
+class PanoramaError(ValueError):
+    """A panorama file that cannot be used; the message names the file."""
+
+
+def pixel_directions(height: int, width: int, jitter: np.ndarray | None = None) -> np.ndarray:
+    """Unit view directions (height, width, 3) through pixel centres (or centre + jitter in [-0.5, 0.5))."""
+    rows, cols = np.meshgrid(np.arange(height) + 0.5, np.arange(width) + 0.5, indexing="ij")
+    if jitter is not None:
+        rows, cols = rows + jitter[..., 0], cols + jitter[..., 1]
+    return latlong_to_direction(*pixel_to_latlong(rows, cols, height, width))
+
+
+def pixel_to_latlong(row, col, height: int, width: int):
+    """Continuous pixel coordinates (0 at the top-left corner) -> (latitude, longitude) in radians."""
+    lat = np.pi / 2 - np.asarray(row) / height * np.pi
+    lon = np.pi - np.asarray(col) / width * 2 * np.pi
+    return lat, lon
+
+
+def latlong_to_direction(lat, lon) -> np.ndarray:
+    cos_lat = np.cos(lat)
+    return np.stack([cos_lat * np.sin(lon), np.sin(lat), cos_lat * np.cos(lon)], axis=-1)
+
+
+def direction_to_pixel(direction, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Integer (row, col) of the pixel that sees `direction` (any non-zero length)."""
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    lat = np.arcsin(np.clip(d[..., 1], -1.0, 1.0))
+    lon = np.arctan2(d[..., 0], d[..., 2])
+    row = np.clip(np.floor((np.pi / 2 - lat) / np.pi * height), 0, height - 1).astype(int)
+    col = np.floor((np.pi - lon) / (2 * np.pi) * width).astype(int) % width
+    return row, col
+
+
+def write_exr(path: str | os.PathLike, rgb: np.ndarray, position) -> None:
+    """Write an HDR panorama as half-float RGB with the latlong envmap attribute and capture position.
+
+    Radiance above the half-float maximum (a sun) is clamped to it rather than stored as inf. The file is
+    written under a temporary name and renamed, so a killed job never leaves a partial EXR behind.
+    """
+    path = Path(path)
+    rgb = np.asarray(rgb, dtype=np.float32)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[1] != 2 * rgb.shape[0]:
+        raise PanoramaError(f"{path}: expected an (h, 2h, 3) panorama, got shape {rgb.shape}")
+    if not np.isfinite(rgb).all():
+        raise PanoramaError(f"{path}: refusing to write NaN/Inf radiance")
+    header = {
+        "compression": OpenEXR.ZIP_COMPRESSION,
+        "type": OpenEXR.scanlineimage,
+        "envmap": OpenEXR.ENVMAP_LATLONG,
+        "capturePosition": np.asarray(position, dtype=np.float32).reshape(3),
+    }
+    half = np.clip(rgb, 0.0, HALF_MAX).astype(np.float16)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with OpenEXR.File(header, {"RGB": half}) as exr:
+            exr.write(str(tmp))
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read a panorama -> (float32 rgb (h, w, 3), capture position or None). Bad files raise PanoramaError."""
+    path = Path(path)
+    if not path.is_file():
+        raise PanoramaError(f"{path}: no such panorama")
+    try:
+        with OpenEXR.File(str(path)) as exr:
+            position = exr.header().get("capturePosition")
+            position = None if position is None else np.array(position, dtype=np.float64)
+            channels = exr.channels()
+            if "RGB" in channels:
+                rgb = np.asarray(channels["RGB"].pixels, dtype=np.float32)
+            else:
+                rgb = np.stack([np.asarray(channels[c].pixels, dtype=np.float32) for c in "RGB"], -1)
+    except Exception as err:  # OpenEXR raises plain RuntimeError/KeyError for truncated or foreign files
+        raise PanoramaError(f"{path}: not a readable RGB OpenEXR file ({err})") from err
+    if not np.isfinite(rgb).all():
+        bad = int((~np.isfinite(rgb)).any(axis=-1).sum())
+        raise PanoramaError(f"{path}: {bad} pixels are NaN or Inf")
+    return rgb, position
+
+
+def srgb_encode(linear: np.ndarray) -> np.ndarray:
+    linear = np.clip(linear, 0.0, None)
+    return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
+
+
+def to_ldr(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
+    """The paper's LDR image: round(255 * clip(srgb(hdr * 2^exposure), 0, 1)) as uint8."""
+    scaled = np.nan_to_num(np.asarray(hdr, dtype=np.float64) * 2.0**exposure, nan=0.0, posinf=HALF_MAX)
+    return np.round(255 * np.clip(srgb_encode(np.minimum(scaled, HALF_MAX)), 0, 1)).astype(np.uint8)
+

@@ -1,0 +1,22 @@
+rule capture:
+    """Render one capture set of a scene (probes, points A-D, held-out points, or one training-grid shard)."""
+    input:
+        scene=get_scene_file,
+    output:
+        directory("results/{scene}/{capture_set}"),
+    params:
+        render=config["render"],
+        grid_shards=config["capture"]["grid_shards"],
+        heldout=config["heldout"],
+        grid_subsample=config["grid_subsample"],
+    threads: 1
+    resources:
+        mem_mb=2000,
+    log:
+        "results/logs/capture/{scene}/{capture_set}.log",
+    benchmark:
+        "results/benchmarks/capture/{scene}/{capture_set}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/capture.py"

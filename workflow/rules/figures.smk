@@ -1,0 +1,29 @@
+rule figure_triangulation:
+    """Paper Fig 3: every scene's ROI, training grid, probe triangulation and points A-D."""
+    input:
+        triangulations=expand("results/{scene}/triangulation.json", scene=SCENES),
+        scenes=[str(scene.path) for scene in SCENES.values()],
+    output:
+        report("results/figures/triangulation.png", caption="../report/triangulation.rst", category="Scenes"),
+    log:
+        "results/logs/figures/triangulation.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure_triangulation.py"
+
+
+rule figure_scenes:
+    """Paper Fig 5: one ground-truth panorama (point A) per scene."""
+    input:
+        points=expand("results/{scene}/points", scene=SCENES),
+    output:
+        report("results/figures/scenes.png", caption="../report/scenes.rst", category="Scenes"),
+    params:
+        exposures=[scene.exposure for scene in SCENES.values()],
+    log:
+        "results/logs/figures/scenes.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure_scenes.py"

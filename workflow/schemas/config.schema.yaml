@@ -1,0 +1,69 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: probe-interp pipeline configuration
+type: object
+additionalProperties: false
+required: [scenes]
+definitions:
+  model:
+    type: object
+    additionalProperties: false
+    properties:
+      width: {type: integer, minimum: 4, default: 48, description: convolution channels}
+      fc_out: {type: integer, minimum: 8, default: 384, description: values out of the fully connected stack}
+      batch_size: {type: integer, minimum: 1, default: 32}
+      epochs: {type: integer, minimum: 1, default: 100}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
+properties:
+  scenes:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+  scenes_dir: {type: string, default: scenes}
+  grid_subsample:
+    type: integer
+    minimum: 1
+    default: 1
+    description: keep every k-th training-grid line of each scene (1 = the scene's full grid)
+  render:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      height: {type: integer, minimum: 32, multipleOf: 32, default: 64}
+      width: {type: integer, minimum: 64, multipleOf: 64, default: 128}
+      spp: {type: integer, minimum: 1, default: 32}
+      max_depth: {type: integer, minimum: 1, default: 5}
+      seed: {type: integer, minimum: 0, default: 0}
+  capture:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      grid_shards: {type: integer, minimum: 1, default: 2, description: parallel capture jobs per scene grid}
+  heldout:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      count: {type: integer, minimum: 0, default: 20}
+      seed: {type: integer, minimum: 0, default: 7}
+  training:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      encoding: {enum: [ldr, log_hdr], default: ldr}
+      device: {enum: [auto, cpu, cuda], default: auto}
+      seed: {type: integer, minimum: 0, default: 0}
+      checkpoint_every: {type: integer, minimum: 1, default: 10, description: epochs between checkpoints}
+      max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
+      cnn1: {$ref: "#/definitions/model", default: {}}
+      cnn2: {$ref: "#/definitions/model", default: {}}
+  evaluation:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      bootstrap_samples: {type: integer, minimum: 100, default: 2000}
+      lpips_net: {enum: [alex], default: alex}

@@ -1,0 +1,9 @@
+from probeinterp.config import load_scene
+from probeinterp.figures import plot_triangulations
+from probeinterp.logs import logged
+from probeinterp.triangulation import Triangulation
+
+with logged(snakemake.log[0]):
+    scenes = [load_scene(name, snakemake.config) for name in snakemake.config["scenes"]]
+    triangulations = [Triangulation.from_json(path) for path in snakemake.input.triangulations]
+    plot_triangulations(scenes, triangulations, snakemake.output[0])
