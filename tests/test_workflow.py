@@ -43,13 +43,25 @@ def test_mini_dag_builds(workdir):
     result = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml")
     assert result.returncode == 0, result.stderr[-4000:]
     results = workdir / "results"
-    for figure in ("triangulation.png", "scenes.png"):
+    for figure in ("triangulation.png", "scenes.png", "loss_curves.png", "predictions.png", "error_maps.png"):
         assert (results / "figures" / figure).stat().st_size > 10_000
     for scene in ("building", "corridor"):
         assert len(list((results / scene / "probes").glob("*.exr"))) == 25
         assert sorted(p.stem for p in (results / scene / "points").glob("*.exr")) == ["A", "B", "C", "D"]
         assert (results / scene / "triangulation.json").is_file()
         assert (results / "logs" / "capture" / scene / "grid-00.log").is_file()
+    import pandas as pd
+
+    mse = pd.read_csv(results / "tables" / "mse.csv")
+    assert len(mse) == 2 * 4 * 5 and mse["mse"].notna().all()
+    assert set(mse["method"]) == {"cnn1", "cnn2", "idw", "nearest", "barycentric"}
+    assert (mse["in_training_set"] == mse["point"].isin(["A", "B"])).all()
+    lpips = pd.read_csv(results / "tables" / "lpips.csv")
+    assert lpips["lpips_status"].notna().all()  # real values or the reason, in every row
+    assert (results / "tables" / "mse.md").read_text().count("|") > 20
+    loss = pd.read_csv(results / "tables" / "loss.csv")
+    assert len(loss) == 4 and (loss["last_loss"] > 0).all()
+    assert len(pd.read_csv(results / "tables" / "training_time.csv")) == 4
     # nothing left to do: a second run is a no-op
     again = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -12,6 +13,9 @@ import numpy as np  # noqa: E402
 from .config import Scene  # noqa: E402
 from .panorama import read_exr, to_ldr  # noqa: E402
 from .triangulation import Triangulation  # noqa: E402
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _grid_of_axes(count: int, cols: int, size: tuple[float, float]):
@@ -63,3 +67,47 @@ def plot_scenes(names: list[str], panoramas: list[str | Path], exposures: list[f
         ax.set_title(f"{name}{where}", fontsize=10)
         ax.axis("off")
     save(fig, path)
+
+
+def plot_loss_curves(histories: dict[tuple[str, str], "pd.DataFrame"], path: str | Path) -> None:
+    """Paper Fig 4: loss per epoch of both CNNs, one panel per scene (log scale)."""
+    scenes = sorted({scene for scene, _ in histories}, key=[s for s, _ in histories].index)
+    fig, axes = _grid_of_axes(len(scenes), min(3, len(scenes)), (4.2, 3.2))
+    for ax, scene in zip(axes, scenes):
+        for (s, model), history in histories.items():
+            if s == scene:
+                ax.plot(history["epoch"], history["loss"], label=model.upper())
+        ax.set_yscale("log")
+        ax.set_title(scene, fontsize=10)
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("MSE loss (0-255 scale)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    save(fig, path)
+
+
+def plot_predictions(panels: dict[str, dict[str, dict[str, np.ndarray]]], path: str | Path,
+                     error_path: str | Path) -> None:
+    """Paper Fig 6: per scene and point (one in the training set, one outside), ground truth and each
+    method's LDR map; and the signed error maps (grey = correct, colour = error)."""
+    rows = [(scene, point) for scene, points in panels.items() for point in points]
+    columns = list(next(iter(next(iter(panels.values())).values())))
+    for target, signed in ((path, False), (error_path, True)):
+        fig, axes = plt.subplots(len(rows), len(columns), figsize=(2.6 * len(columns), 1.45 * len(rows)),
+                                 squeeze=False)
+        for r, (scene, point) in enumerate(rows):
+            images = panels[scene][point]
+            truth = images["ground truth"].astype(np.float64)
+            for c, name in enumerate(columns):
+                ax = axes[r, c]
+                image = images[name]
+                if signed:
+                    image = np.clip(127.5 + (image.astype(np.float64) - truth) / 2, 0, 255).astype(np.uint8)
+                ax.imshow(image, interpolation="bilinear")
+                ax.set_xticks([])
+                ax.set_yticks([])
+                if r == 0:
+                    ax.set_title(name, fontsize=9)
+                if c == 0:
+                    ax.set_ylabel(f"{scene}\n{point}", fontsize=8)
+        save(fig, target)

@@ -40,17 +40,22 @@ class Triangulation:
             raise TriangulationError(f"probes {ids} cannot be triangulated (collinear or duplicate?): {err}") from err
         return cls(ids, positions, np.asarray(delaunay.simplices, dtype=np.int64))
 
-    def to_json(self, path: str | Path) -> None:
-        data = {"probes": [{"id": i, "x": float(p[0]), "z": float(p[1])} for i, p in zip(self.ids, self.positions)],
+    def to_dict(self) -> dict:
+        return {"probes": [{"id": i, "x": float(p[0]), "z": float(p[1])} for i, p in zip(self.ids, self.positions)],
                 "triangles": self.triangles.tolist()}
+
+    def to_json(self, path: str | Path) -> None:
         path = Path(path)
         tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(data, indent=1))
+        tmp.write_text(json.dumps(self.to_dict(), indent=1))
         os.replace(tmp, path)
 
     @classmethod
     def from_json(cls, path: str | Path) -> "Triangulation":
-        data = json.loads(Path(path).read_text())
+        return cls.from_dict(json.loads(Path(path).read_text()))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Triangulation":
         ids = [p["id"] for p in data["probes"]]
         positions = np.array([[p["x"], p["z"]] for p in data["probes"]], dtype=np.float64)
         return cls(ids, positions, np.asarray(data["triangles"], dtype=np.int64))

@@ -8,12 +8,20 @@ min_version("9.0")
 config.update(pi_config.validate_config(config, "config"))
 SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
+MODELS = ["cnn1", "cnn2"]
+METHODS = [*MODELS, "idw", "nearest", "barycentric"]
+POINTS = ["A", "B", "C", "D"]
+ACCURACY_METRICS = ["mse", "lpips", "flip"]
+FIGURE_METHODS = ["cnn1", "cnn2", "idw", "nearest"]
+FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
 
 
 wildcard_constraints:
     scene="[A-Za-z0-9_]+",
     capture_set="probes|points|heldout|grid-[0-9]+",
+    model="cnn1|cnn2",
+    method="cnn1|cnn2|idw|nearest|barycentric",
 
 
 def get_scene(wildcards):
@@ -35,9 +43,41 @@ def get_grid_shards(wildcards):
     return expand("results/{scene}/{shard}", scene=wildcards.scene, shard=GRID_SHARDS)
 
 
+def get_model_settings(wildcards):
+    """Training settings of one model: the config's, with the scene's own width where it sets one."""
+    settings = dict(config["training"][wildcards.model])
+    settings.update(get_scene(wildcards).spec.get("models", {}).get(wildcards.model, {}))
+    return settings
+
+
+def get_method_inputs(wildcards):
+    """What one method needs to predict: a trained model, or the probes and their triangulation."""
+    get_scene(wildcards)
+    if wildcards.method in MODELS:
+        return {"model": f"results/{wildcards.scene}/models/{wildcards.method}.pt"}
+    return {
+        "probes": f"results/{wildcards.scene}/probes",
+        "triangulation": f"results/{wildcards.scene}/triangulation.json",
+    }
+
+
+def get_all_method_inputs(wildcards):
+    get_scene(wildcards)
+    return {
+        "models": expand("results/{scene}/models/{model}.pt", scene=wildcards.scene, model=MODELS),
+        "probes": f"results/{wildcards.scene}/probes",
+        "triangulation": f"results/{wildcards.scene}/triangulation.json",
+    }
+
+
 def get_final_outputs():
     return [
         "results/figures/triangulation.png",
         "results/figures/scenes.png",
-        *expand("results/{scene}/{capture_set}", scene=SCENES, capture_set=["probes", "heldout", *GRID_SHARDS]),
+        "results/figures/loss_curves.png",
+        "results/tables/loss.csv",
+        "results/tables/training_time.csv",
+        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout"]),
+        "results/figures/predictions.png",
+        "results/figures/error_maps.png",
     ]

@@ -1,0 +1,132 @@
+"""Pack a scene's captured training grid into compact tensors for both CNNs.
+
+Targets and probe maps are stored in the training encoding: `ldr` (the paper's 8-bit sRGB image, as
+uint8) or `log_hdr` (log1p of exposed radiance, float16). CNN1's input is the coordinates that vary over
+the ROI, normalised to [-1, 1] over its bounds; CNN2's input is the enclosing triangle's three probe
+indices and their inverse-distance weights.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .config import Scene
+from .panorama import HALF_MAX, read_exr, to_ldr
+from .triangulation import Triangulation
+
+LOG_SCALE = float(np.log1p(HALF_MAX))
+
+
+def encode(hdr: np.ndarray, exposure: float, encoding: str) -> np.ndarray:
+    """HDR (h, w, 3) -> the stored training encoding, channels first (3, h, w)."""
+    if encoding == "ldr":
+        return to_ldr(hdr, exposure).transpose(2, 0, 1)
+    exposed = np.clip(hdr * 2.0**exposure, 0, HALF_MAX)
+    return (np.log1p(exposed) / LOG_SCALE).astype(np.float16).transpose(2, 0, 1)
+
+
+def to_unit(stored: np.ndarray, encoding: str) -> np.ndarray:
+    """Stored encoding -> float32 in [0, 1], what the networks see and predict."""
+    return stored.astype(np.float32) / 255.0 if encoding == "ldr" else stored.astype(np.float32)
+
+
+def decode(unit: np.ndarray, exposure: float, encoding: str) -> np.ndarray:
+    """Network output in [0, 1], channels first -> linear HDR (h, w, 3) that to_ldr maps back to it."""
+    unit = np.clip(np.asarray(unit, dtype=np.float64), 0.0, 1.0).transpose(1, 2, 0)
+    if encoding == "ldr":
+        linear = np.where(unit <= 0.04045, unit / 12.92, ((unit + 0.055) / 1.055) ** 2.4)
+    else:
+        linear = np.expm1(unit * LOG_SCALE)
+    return (linear / 2.0**exposure).astype(np.float32)
+
+
+@dataclass(frozen=True)
+class Normalisation:
+    """Maps world (x, y, z) to the model's inputs: the varying axes, scaled to [-1, 1] over the ROI."""
+
+    axes: tuple[int, ...]
+    centre: np.ndarray
+    half_extent: np.ndarray
+
+    @classmethod
+    def for_scene(cls, scene: Scene) -> "Normalisation":
+        lo, hi = scene.roi_bounds  # x, z; the height is constant, so it is not an input
+        return cls((0, 2), (lo + hi) / 2, (hi - lo) / 2)
+
+    def __call__(self, positions: np.ndarray) -> np.ndarray:
+        positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
+        # subtract first, in float64: keeps precision for an 800 m ROI far from the origin and for a 1 m one
+        return ((positions[:, list(self.axes)] - self.centre) / self.half_extent).astype(np.float32)
+
+    def to_dict(self) -> dict:
+        return {"axes": list(self.axes), "centre": self.centre.tolist(), "half_extent": self.half_extent.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Normalisation":
+        return cls(tuple(data["axes"]), np.asarray(data["centre"]), np.asarray(data["half_extent"]))
+
+
+def load_panoramas(paths: list[Path], exposure: float, encoding: str, desc: str) -> tuple[np.ndarray, np.ndarray]:
+    """(encoded maps (n, 3, h, w), capture positions (n, 3)) of EXR files, in order."""
+    maps, positions = [], []
+    for path in tqdm(paths, desc=desc, unit="pano"):
+        rgb, position = read_exr(path)
+        if position is None:
+            raise ValueError(f"{path}: no capturePosition attribute; re-capture it")
+        maps.append(encode(rgb, exposure, encoding))
+        positions.append(position)
+    return np.stack(maps), np.stack(positions)
+
+
+def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path], probes_dir: str | Path,
+         out_path: str | Path, encoding: str) -> dict:
+    """Write the training set of one scene to `out_path` (.npz); returns a summary for the log."""
+    grid_paths = sorted(p for d in grid_dirs for p in Path(d).glob("G*.exr"))
+    if len(grid_paths) != len(scene.grid):
+        raise ValueError(f"{scene.name}: expected {len(scene.grid)} grid panoramas in {grid_dirs}, found {len(grid_paths)}")
+    targets, positions = load_panoramas(grid_paths, scene.exposure, encoding, f"{scene.name}/grid")
+    probe_maps, _ = load_panoramas([Path(probes_dir) / f"{i}.exr" for i in triangulation.ids],
+                                   scene.exposure, encoding, f"{scene.name}/probes")
+    located = [triangulation.idw(p[[0, 2]]) for p in positions]
+    normalisation = Normalisation.for_scene(scene)
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out_path.with_name(f".{out_path.stem}.tmp.npz")
+    np.savez(tmp, targets=targets, positions=positions, coords=normalisation(positions),
+             triangles=np.array([t for t, _ in located], dtype=np.int64),
+             weights=np.array([w for _, w in located], dtype=np.float32),
+             probe_maps=probe_maps, probe_ids=np.array(triangulation.ids),
+             probe_positions=triangulation.positions, probe_triangles=triangulation.triangles,
+             names=np.array([p.stem for p in grid_paths]), encoding=np.array(encoding),
+             exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())))
+    os.replace(tmp, out_path)
+    return {"samples": len(targets), "probes": len(probe_maps), "shape": targets.shape[1:],
+            "bytes": out_path.stat().st_size}
+
+
+@dataclass
+class TrainingSet:
+    targets: np.ndarray
+    coords: np.ndarray
+    triangles: np.ndarray
+    weights: np.ndarray
+    probe_maps: np.ndarray
+    triangulation: Triangulation
+    encoding: str
+    exposure: float
+    normalisation: Normalisation
+
+    @classmethod
+    def load(cls, path: str | Path) -> "TrainingSet":
+        with np.load(path) as data:
+            return cls(targets=data["targets"], coords=data["coords"], triangles=data["triangles"],
+                       weights=data["weights"], probe_maps=data["probe_maps"],
+                       triangulation=Triangulation(data["probe_ids"].tolist(), data["probe_positions"],
+                                                   data["probe_triangles"]),
+                       encoding=str(data["encoding"]), exposure=float(data["exposure"]),
+                       normalisation=Normalisation.from_dict(json.loads(str(data["normalisation"]))))

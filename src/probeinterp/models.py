@@ -1,0 +1,107 @@
+"""The paper's two networks (section 3), built from a config so size and map resolution are choices.
+
+Both keep the paper's layer structure; the map size sets the base grid (height / 32 x width / 32, the
+paper's 8 x 16 at 256 x 512), `width` the convolution channels and `fc_out` the fully connected output.
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+STAGES = 5  # x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
+
+
+def _fc_stack(in_features: int, out_features: int) -> nn.Sequential:
+    """Four fully connected layers, each followed by ReLU, widening geometrically to out_features."""
+    sizes = [in_features] + [max(out_features // 2 ** (3 - k), 4) for k in range(4)]
+    layers: list[nn.Module] = []
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        layers += [nn.Linear(a, b), nn.ReLU(inplace=True)]
+    return nn.Sequential(*layers)
+
+
+def _base_grid(height: int, fc_out: int) -> tuple[int, int, int]:
+    if height % 2**STAGES:
+        raise ValueError(f"map height {height} must be a multiple of {2 ** STAGES}")
+    bh, bw = height // 2**STAGES, 2 * height // 2**STAGES
+    if fc_out % (bh * bw):
+        raise ValueError(f"fc_out {fc_out} must be a multiple of the base grid {bh}x{bw}={bh * bw}")
+    return fc_out // (bh * bw), bh, bw
+
+
+class CNN1(nn.Module):
+    """Point -> map (paper section 3.1): 4 FC layers to fc_out values, reshaped to the base grid, then 16
+    convolutions with batch norm and ReLU and a x2 upsampling after every third. The last convolution
+    maps to RGB with a ReLU and no batch norm (normalising the output image would fight the target)."""
+
+    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384):
+        super().__init__()
+        self.base = _base_grid(height, fc_out)
+        self.fc = _fc_stack(in_features, fc_out)
+        layers: list[nn.Module] = []
+        channels = self.base[0]
+        for k in range(16):
+            last = k == 15
+            out = 3 if last else width
+            layers.append(nn.Conv2d(channels, out, 3, padding=1, padding_mode="zeros"))
+            layers += [nn.ReLU(inplace=True)] if last else [nn.BatchNorm2d(out), nn.ReLU(inplace=True)]
+            if k % 3 == 2:
+                layers.append(nn.Upsample(scale_factor=2, mode="nearest"))
+            channels = out
+        self.conv = nn.Sequential(*layers)
+
+    def forward(self, coords: torch.Tensor) -> torch.Tensor:
+        return self.conv(self.fc(coords).reshape(-1, *self.base))
+
+
+class CNN2(nn.Module):
+    """Three probe maps + IDW weights -> map (paper section 3.2.1): a shared encoder of 5 convolutions with
+    max-pooling applied to each probe; the weights through 4 FC layers and 5 convolutions; a decoder of 7
+    convolutions with a x2 upsampling after each but the last two. ReLU after every layer."""
+
+    def __init__(self, height: int, width: int = 48, fc_out: int = 384):
+        super().__init__()
+        self.base = _base_grid(height, fc_out)
+        encoder: list[nn.Module] = []
+        channels = 3
+        for _ in range(STAGES):
+            encoder += [nn.Conv2d(channels, width, 3, padding=1), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
+            channels = width
+        self.encoder = nn.Sequential(*encoder)
+        self.weights_fc = _fc_stack(3, fc_out)
+        weight_convs: list[nn.Module] = []
+        channels = self.base[0]
+        for _ in range(5):
+            weight_convs += [nn.Conv2d(channels, width, 3, padding=1), nn.ReLU(inplace=True)]
+            channels = width
+        self.weights_conv = nn.Sequential(*weight_convs)
+        decoder: list[nn.Module] = []
+        channels = 4 * width
+        for k in range(7):
+            out = 3 if k == 6 else width
+            decoder += [nn.Conv2d(channels, out, 3, padding=1), nn.ReLU(inplace=True)]
+            if k < 5:
+                decoder.append(nn.Upsample(scale_factor=2, mode="nearest"))
+            channels = out
+        self.decoder = nn.Sequential(*decoder)
+
+    def forward(self, probes: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """probes (batch, 3 probes, 3, h, w), weights (batch, 3) -> (batch, 3, h, w)."""
+        batch = probes.shape[0]
+        encoded = self.encoder(probes.flatten(0, 1))
+        encoded = encoded.reshape(batch, -1, *encoded.shape[2:])
+        weight_features = self.weights_conv(self.weights_fc(weights).reshape(-1, *self.base))
+        return self.decoder(torch.cat([encoded, weight_features], dim=1))
+
+
+def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2) -> nn.Module:
+    """The factory the training rule, the checkpoints and the benchmarks all use."""
+    if name == "cnn1":
+        return CNN1(in_features, height, width, fc_out)
+    if name == "cnn2":
+        return CNN2(height, width, fc_out)
+    raise ValueError(f"unknown model '{name}' (cnn1 or cnn2)")
+
+
+def parameter_count(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())

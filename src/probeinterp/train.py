@@ -1,0 +1,167 @@
+"""Per-scene training of CNN1 / CNN2 (paper section 3.4): MSE loss, Adam, checkpoints, resumable.
+
+`train(...)` is pure: the Snakemake script and the tests call it directly. Losses are reported on the
+paper's scale (MSE of 0-255 LDR values) when the encoding is LDR, so they compare with its Table 1.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from .dataset import TrainingSet
+from .models import build_model, parameter_count
+
+log = logging.getLogger(__name__)
+MODELS = ("cnn1", "cnn2")
+
+
+class TrainingError(RuntimeError):
+    pass
+
+
+def select_device(requested: str) -> torch.device:
+    if requested == "cuda" and not torch.cuda.is_available():
+        raise TrainingError("training.device is 'cuda' but no CUDA device is available")
+    if requested == "auto":
+        requested = "cuda" if torch.cuda.is_available() else "cpu"
+    return torch.device(requested)
+
+
+@dataclass
+class Batches:
+    """The training set held in memory in its compact stored dtype; batches become float on demand."""
+
+    data: TrainingSet
+    model: str
+    device: torch.device
+
+    def __post_init__(self):
+        self.scale = 1 / 255.0 if self.data.encoding == "ldr" else 1.0
+        self.targets = torch.from_numpy(self.data.targets).to(self.device)
+        self.coords = torch.from_numpy(self.data.coords).to(self.device)
+        self.probe_maps = torch.from_numpy(self.data.probe_maps).to(self.device)
+        self.triangles = torch.from_numpy(self.data.triangles).to(self.device)
+        self.weights = torch.from_numpy(self.data.weights).to(self.device)
+
+    def __len__(self) -> int:
+        return len(self.targets)
+
+    def inputs(self, index: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        if self.model == "cnn1":
+            return (self.coords[index],)
+        return self.probe_maps[self.triangles[index]].float() * self.scale, self.weights[index]
+
+    def target(self, index: torch.Tensor) -> torch.Tensor:
+        return self.targets[index].float() * self.scale
+
+
+def loss_scale(encoding: str) -> float:
+    """Factor from the training loss (unit range) to the reported loss (0-255 scale for LDR)."""
+    return 255.0**2 if encoding == "ldr" else 1.0
+
+
+def _atomic_save(obj, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int,
+          batch_size: int, epochs: int, lr: float, seed: int = 0, device: str = "auto", threads: int | None = None,
+          checkpoint_every: int = 10, max_loss: float = 1e6, scene: str = "", history_path: str | Path | None = None,
+          summary_path: str | Path | None = None, progress: bool = True) -> dict:
+    """Train one model on one scene's packed dataset; write weights + metadata to `out_path`.
+
+    A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
+    call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
+    `max_loss` (reported scale), stops training with TrainingError.
+    """
+    if model_name not in MODELS:
+        raise TrainingError(f"unknown model '{model_name}' (one of {MODELS})")
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    if threads:
+        torch.set_num_threads(threads)
+    torch.manual_seed(seed)
+    dev = select_device(device)
+    data = TrainingSet.load(dataset_path)
+    height = data.targets.shape[2]
+    settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
+                "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1]}
+    model = build_model(model_name, height, width, fc_out, data.coords.shape[1]).to(dev)
+    model = model.to(memory_format=torch.channels_last)
+    optimiser = torch.optim.Adam(model.parameters(), lr=lr)
+    batches = Batches(data, model_name, dev)
+    generator = torch.Generator().manual_seed(seed)
+    history: list[dict] = []
+    start_epoch, elapsed = 0, 0.0
+    checkpoint_path = out_path.with_name(f"{out_path.stem}.checkpoint.pt")
+    if checkpoint_path.exists():
+        state = torch.load(checkpoint_path, map_location=dev, weights_only=False)
+        if state["settings"] == settings:
+            model.load_state_dict(state["model"])
+            optimiser.load_state_dict(state["optimiser"])
+            generator.set_state(state["generator"])
+            history, start_epoch, elapsed = state["history"], state["epoch"], state["elapsed_s"]
+            log.info("resuming %s/%s from epoch %d", scene, model_name, start_epoch)
+        else:
+            log.warning("ignoring checkpoint %s: trained with other settings", checkpoint_path)
+    params = parameter_count(model)
+    log.info("%s/%s: %d parameters, %d samples of %s, device %s, %d threads", scene, model_name, params,
+             len(batches), tuple(data.targets.shape[1:]), dev, torch.get_num_threads())
+    scale = loss_scale(data.encoding)
+    loss_fn = nn.MSELoss()
+    model.train()
+    bar = tqdm(range(start_epoch, epochs), desc=f"{scene}/{model_name}", unit="epoch", disable=not progress,
+               initial=start_epoch, total=epochs)
+    for epoch in bar:
+        t0 = time.perf_counter()
+        order = torch.randperm(len(batches), generator=generator)
+        total, seen = 0.0, 0
+        for index in order.split(batch_size):
+            index = index.to(dev)
+            prediction = model(*batches.inputs(index))
+            loss = loss_fn(prediction, batches.target(index).contiguous(memory_format=torch.channels_last))
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            value = loss.item() * scale
+            if not math.isfinite(value) or value > max_loss:
+                raise TrainingError(f"{scene}/{model_name}: loss {value:.4g} at epoch {epoch + 1} is "
+                                    f"{'not finite' if not math.isfinite(value) else f'above max_loss {max_loss:g}'}; "
+                                    f"lower training.{model_name}.lr (now {lr}) or check the dataset {dataset_path}")
+            total += value * len(index)
+            seen += len(index)
+        elapsed += time.perf_counter() - t0
+        history.append({"epoch": epoch + 1, "loss": total / seen, "elapsed_s": elapsed})
+        bar.set_postfix(loss=f"{total / seen:.1f}")
+        if (epoch + 1) % checkpoint_every == 0 and epoch + 1 < epochs:
+            _atomic_save({"settings": settings, "model": model.state_dict(), "optimiser": optimiser.state_dict(),
+                          "generator": generator.get_state(), "history": history, "epoch": epoch + 1,
+                          "elapsed_s": elapsed}, checkpoint_path)
+    summary = {"scene": scene, "model": model_name, "width": width, "fc_out": fc_out, "parameters": params,
+               "epochs": epochs, "batch_size": batch_size, "lr": lr, "samples": len(batches),
+               "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
+               "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
+               "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding}
+    _atomic_save({"settings": settings, "state_dict": model.state_dict(), "summary": summary,
+                  "normalisation": data.normalisation.to_dict(), "exposure": data.exposure,
+                  "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps)},
+                 out_path)
+    if history_path is not None:
+        Path(history_path).write_text("epoch,loss,elapsed_s\n" + "".join(
+            f"{h['epoch']},{h['loss']:.6g},{h['elapsed_s']:.4f}\n" for h in history))
+    if summary_path is not None:
+        Path(summary_path).write_text(json.dumps(summary, indent=1))
+    checkpoint_path.unlink(missing_ok=True)
+    log.info("trained %s", summary)
+    return summary

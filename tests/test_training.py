@@ -1,0 +1,149 @@
+import numpy as np
+import pytest
+import torch
+
+from conftest import base_scene_spec
+from probeinterp.dataset import Normalisation, TrainingSet, decode, encode, pack
+from probeinterp.models import build_model, parameter_count
+from probeinterp.panorama import to_ldr, write_exr
+from probeinterp.train import TrainingError, train
+from probeinterp.triangulation import Triangulation
+
+H = 32
+
+
+def fake_panorama(position) -> np.ndarray:
+    """A smooth, position-dependent HDR map: enough structure for a network to fit."""
+    rows, cols = np.meshgrid(np.linspace(0, 1, H), np.linspace(0, 1, 2 * H), indexing="ij")
+    x, _, z = position
+    return np.stack([0.2 + 0.1 * x * rows, 0.3 + 0.05 * z * cols, 0.5 * rows * cols], -1).astype(np.float32)
+
+
+@pytest.fixture
+def dataset(make_scene, tmp_path):
+    spec = base_scene_spec()
+    spec["grid"]["spacing"] = [2, 2]
+    spec["points"].update(A=[2.5, 2.5], B=[6.5, 8.5])
+    scene = make_scene(spec)
+    for capture_set, folder in (("grid", "grid-00"), ("probes", "probes")):
+        for name, position in scene.positions(capture_set).items():
+            write_exr(tmp_path / folder / f"{name}.exr", fake_panorama(position), position)
+    triangulation = Triangulation.build(scene.probes)
+    summary = pack(scene, triangulation, [tmp_path / "grid-00"], tmp_path / "probes", tmp_path / "ds.npz", "ldr")
+    assert summary["samples"] == len(scene.grid) == 25
+    return tmp_path / "ds.npz"
+
+
+def test_pack_holds_what_both_networks_need(dataset):
+    data = TrainingSet.load(dataset)
+    assert data.targets.dtype == np.uint8 and data.targets.shape == (25, 3, H, 2 * H)
+    assert data.coords.shape == (25, 2) and np.abs(data.coords).max() <= 1
+    np.testing.assert_allclose(data.weights.sum(axis=1), 1, rtol=1e-6)
+    assert data.probe_maps.shape == (5, 3, H, 2 * H) and data.triangles.max() < 5
+
+
+@pytest.mark.parametrize("height", [32, 64, 256])
+def test_both_models_give_maps_of_the_configured_size(height):
+    cnn1 = build_model("cnn1", height, width=8, fc_out=64 if height < 256 else 384)
+    out = cnn1(torch.zeros(2, 2))
+    assert out.shape == (2, 3, height, 2 * height)
+    cnn2 = build_model("cnn2", height, width=8, fc_out=64 if height < 256 else 384)
+    assert cnn2(torch.zeros(2, 3, 3, height, 2 * height), torch.full((2, 3), 1 / 3)).shape == out.shape
+
+
+def test_paper_sized_cnn1_structure():
+    model = build_model("cnn1", 256, width=48, fc_out=384)
+    convs = [m for m in model.conv if isinstance(m, torch.nn.Conv2d)]
+    ups = [m for m in model.conv if isinstance(m, torch.nn.Upsample)]
+    linears = [m for m in model.fc if isinstance(m, torch.nn.Linear)]
+    assert (len(linears), len(convs), len(ups)) == (4, 16, 5)
+    assert linears[-1].out_features == 384 and model.base == (3, 8, 16)
+    assert 2e5 < parameter_count(model) < 6e5
+
+
+def test_paper_sized_cnn2_structure():
+    model = build_model("cnn2", 256, width=48, fc_out=384)
+    count = lambda seq, kind: sum(isinstance(m, kind) for m in seq)  # noqa: E731
+    assert count(model.encoder, torch.nn.Conv2d) == 5 and count(model.encoder, torch.nn.MaxPool2d) == 5
+    assert count(model.weights_fc, torch.nn.Linear) == 4 and count(model.weights_conv, torch.nn.Conv2d) == 5
+    assert count(model.decoder, torch.nn.Conv2d) == 7 and count(model.decoder, torch.nn.Upsample) == 5
+
+
+@pytest.mark.parametrize("model", ["cnn1", "cnn2"])
+def test_loss_falls(dataset, tmp_path, model):
+    summary = train(model, dataset, tmp_path / f"{model}.pt", width=8, fc_out=64, batch_size=5, epochs=30, lr=2e-3,
+                    threads=1, history_path=tmp_path / "h.csv", progress=False)
+    history = np.loadtxt(tmp_path / "h.csv", delimiter=",", skiprows=1)
+    assert history[-1, 1] < 0.5 * history[0, 1]
+    assert summary["last_loss"] == pytest.approx(history[-1, 1], rel=1e-4)
+    saved = torch.load(tmp_path / f"{model}.pt", weights_only=False)
+    assert saved["settings"]["model"] == model and saved["probe_maps"].shape[0] == 5
+    assert len(saved["triangulation"]["probes"]) == 5
+
+
+def test_killed_training_resumes_from_its_checkpoint(dataset, tmp_path, monkeypatch):
+    import probeinterp.train as training
+
+    kwargs = dict(width=8, fc_out=64, batch_size=5, lr=1e-3, threads=1, checkpoint_every=2, progress=False)
+    full = train("cnn1", dataset, tmp_path / "full.pt", epochs=6, history_path=tmp_path / "full.csv", **kwargs)
+
+    calls = {"n": 0}
+    real_save = training._atomic_save
+
+    def dying_save(obj, path):  # simulate SIGKILL right after the second checkpoint
+        real_save(obj, path)
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(training, "_atomic_save", dying_save)
+    with pytest.raises(KeyboardInterrupt):
+        train("cnn1", dataset, tmp_path / "run.pt", epochs=6, **kwargs)
+    assert (tmp_path / "run.checkpoint.pt").exists() and not (tmp_path / "run.pt").exists()
+    monkeypatch.setattr(training, "_atomic_save", real_save)
+    resumed = train("cnn1", dataset, tmp_path / "run.pt", epochs=6, history_path=tmp_path / "run.csv", **kwargs)
+    assert not (tmp_path / "run.checkpoint.pt").exists()
+    np.testing.assert_allclose(np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)[:, 1],
+                               np.loadtxt(tmp_path / "full.csv", delimiter=",", skiprows=1)[:, 1], rtol=1e-4)
+    assert resumed["last_loss"] == pytest.approx(full["last_loss"], rel=1e-4)
+
+
+def test_exploding_loss_stops_with_a_clear_error(dataset, tmp_path):
+    with pytest.raises(TrainingError, match=r"cnn1: loss .* above max_loss"):
+        train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=5, epochs=2, lr=1e-3,
+              max_loss=1e-3, scene="s", progress=False)
+
+
+def test_nan_loss_stops_with_a_clear_error(dataset, tmp_path, monkeypatch):
+    real_load = TrainingSet.load
+
+    def poisoned(path):  # a NaN input poisons the forward pass, as a diverged network would
+        data = real_load(path)
+        data.coords[3] = np.nan
+        return data
+
+    monkeypatch.setattr(TrainingSet, "load", staticmethod(poisoned))
+    with pytest.raises(TrainingError, match=r"s/cnn1: loss nan at epoch 1 is not finite"):
+        train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=25, epochs=2, lr=1e-3,
+              scene="s", progress=False)
+
+
+@pytest.mark.parametrize("encoding", ["ldr", "log_hdr"])
+def test_decode_inverts_encode_through_the_ldr_conversion(encoding):
+    hdr = np.random.default_rng(1).uniform(0, 3, (8, 16, 3)).astype(np.float32)
+    hdr[0, 0] = [0, 1e5, 65504]
+    stored = encode(hdr, 0.5, encoding)
+    unit = stored.astype(np.float32) / (255.0 if encoding == "ldr" else 1.0)
+    back = decode(unit, 0.5, encoding)
+    assert np.isfinite(back).all()
+    diff = np.abs(to_ldr(back, 0.5).astype(int) - to_ldr(hdr, 0.5).astype(int))
+    assert diff.max() <= (0 if encoding == "ldr" else 2)
+
+
+@pytest.mark.parametrize("extent, offset", [(800.0, 0.0), (1.0, 0.0), (800.0, 1e6), (1.0, 1e5)])
+def test_normalisation_keeps_precision(extent, offset):
+    norm = Normalisation((0, 2), np.array([offset, offset]), np.array([extent / 2, extent / 2]))
+    step = extent * 1e-4  # a tenth of a millimetre in a 1 m ROI
+    a = norm(np.array([[offset, 0, offset], [offset + step, 0, offset]]))
+    assert np.isclose(a[1, 0] - a[0, 0], 2e-4, rtol=1e-2)
+    assert np.abs(norm(np.array([[offset + extent / 2, 0, offset - extent / 2]]))).max() == pytest.approx(1)

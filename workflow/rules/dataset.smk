@@ -1,0 +1,18 @@
+rule pack_dataset:
+    """Pack a scene's training grid, probe maps, coordinates and IDW weights into one .npz."""
+    input:
+        grid=get_grid_shards,
+        probes="results/{scene}/probes",
+        triangulation="results/{scene}/triangulation.json",
+    output:
+        temp("results/{scene}/dataset.npz"),
+    params:
+        encoding=config["training"]["encoding"],
+    log:
+        "results/logs/dataset/{scene}.log",
+    benchmark:
+        "results/benchmarks/dataset/{scene}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/pack_dataset.py"

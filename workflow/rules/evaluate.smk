@@ -1,0 +1,93 @@
+rule predict:
+    """One method's environment maps at points A-D of a scene."""
+    input:
+        unpack(get_method_inputs),
+    output:
+        expand("results/{{scene}}/predictions/{{method}}/{point}.exr", point=POINTS),
+    log:
+        "results/logs/predict/{scene}/{method}.log",
+    benchmark:
+        "results/benchmarks/predict/{scene}/{method}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/predict.py"
+
+
+rule evaluate_scene:
+    """MSE, LPIPS and FLIP of every method at a scene's points A-D (paper Tables 3-12)."""
+    input:
+        truth="results/{scene}/points",
+        predictions=expand("results/{{scene}}/predictions/{method}/{point}.exr", method=METHODS, point=POINTS),
+    output:
+        **{metric: f"results/{{scene}}/tables/{metric}.csv" for metric in ACCURACY_METRICS},
+    params:
+        methods=METHODS,
+    log:
+        "results/logs/evaluate/{scene}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{scene}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_scene.py"
+
+
+rule evaluate_heldout:
+    """The same metrics over a scene's random held-out points: mean and 95 % bootstrap interval."""
+    input:
+        unpack(get_all_method_inputs),
+        heldout="results/{scene}/heldout",
+    output:
+        "results/{scene}/tables/heldout.csv",
+    params:
+        methods=METHODS,
+        bootstrap_samples=config["evaluation"]["bootstrap_samples"],
+    log:
+        "results/logs/evaluate/{scene}_heldout.log",
+    benchmark:
+        "results/benchmarks/evaluate/{scene}_heldout.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_heldout.py"
+
+
+rule combine_table:
+    """All scenes' rows of one table, with the paper-layout markdown beside it."""
+    input:
+        expand("results/{scene}/tables/{{table}}.csv", scene=SCENES),
+    output:
+        report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
+               labels={"table": "{table}"}),
+    wildcard_constraints:
+        table="mse|lpips|flip|heldout",
+    log:
+        "results/logs/tables/{table}.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/combine_table.py"
+
+
+rule figure_predictions:
+    """Paper Fig 6: ground truth and predictions at one training and one held-out point per scene."""
+    input:
+        truth=expand("results/{scene}/points", scene=SCENES),
+        predictions=expand("results/{scene}/predictions/{method}/{point}.exr", scene=SCENES,
+                           method=FIGURE_METHODS, point=FIGURE_POINTS),
+    output:
+        predictions=report("results/figures/predictions.png", caption="../report/predictions.rst",
+                           category="Accuracy"),
+        errors=report("results/figures/error_maps.png", caption="../report/error_maps.rst", category="Accuracy"),
+    params:
+        scenes=list(SCENES),
+        exposures=[scene.exposure for scene in SCENES.values()],
+        methods=FIGURE_METHODS,
+        points=FIGURE_POINTS,
+    log:
+        "results/logs/figures/predictions.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure_predictions.py"

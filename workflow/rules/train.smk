@@ -1,0 +1,53 @@
+rule train:
+    """Train CNN1 or CNN2 on one scene (paper section 3.4); resumable from its checkpoint."""
+    input:
+        dataset="results/{scene}/dataset.npz",
+    output:
+        model=protected("results/{scene}/models/{model}.pt"),
+        history="results/{scene}/models/{model}_loss.csv",
+        summary="results/{scene}/models/{model}_summary.json",
+    params:
+        settings=get_model_settings,
+        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in ("cnn1", "cnn2")},
+    threads: 2
+    resources:
+        mem_mb=4000,
+    log:
+        "results/logs/train/{scene}/{model}.log",
+    benchmark:
+        "results/benchmarks/train/{scene}/{model}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/train.py"
+
+
+rule table_training:
+    """Paper Tables 1 and 2: last loss and training time per scene and model."""
+    input:
+        summaries=expand("results/{scene}/models/{model}_summary.json", scene=SCENES, model=MODELS),
+    output:
+        loss=report("results/tables/loss.csv", caption="../report/loss.rst", category="Training"),
+        time=report("results/tables/training_time.csv", caption="../report/training_time.rst", category="Training"),
+    log:
+        "results/logs/tables/training.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/table_training.py"
+
+
+rule figure_loss_curves:
+    """Paper Fig 4: loss curves of both CNNs for each scene."""
+    input:
+        histories=expand("results/{scene}/models/{model}_loss.csv", scene=SCENES, model=MODELS),
+    output:
+        report("results/figures/loss_curves.png", caption="../report/loss_curves.rst", category="Training"),
+    params:
+        runs=[(scene, model) for scene in SCENES for model in MODELS],
+    log:
+        "results/logs/figures/loss_curves.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure_loss_curves.py"

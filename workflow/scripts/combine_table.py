@@ -1,0 +1,12 @@
+import pandas as pd
+
+from probeinterp.logs import logged
+from probeinterp.tables import write_table
+
+with logged(snakemake.log[0]):
+    frame = pd.concat([pd.read_csv(path) for path in snakemake.input], ignore_index=True)
+    metric = snakemake.wildcards.table
+    if metric == "heldout":
+        write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
+    else:
+        write_table(frame, snakemake.output[0], index=["scene", "point"], columns="method", values=metric)

@@ -1,0 +1,8 @@
+import pandas as pd
+
+from probeinterp.figures import plot_loss_curves
+from probeinterp.logs import logged
+
+with logged(snakemake.log[0]):
+    histories = {tuple(key): pd.read_csv(path) for key, path in zip(snakemake.params.runs, snakemake.input.histories)}
+    plot_loss_curves(histories, snakemake.output[0])

@@ -1,0 +1,15 @@
+from probeinterp.config import load_scene
+from probeinterp.dataset import pack
+from probeinterp.logs import logged
+from probeinterp.triangulation import Triangulation
+
+with logged(snakemake.log[0]):
+    summary = pack(
+        load_scene(snakemake.wildcards.scene, snakemake.config),
+        Triangulation.from_json(snakemake.input.triangulation),
+        snakemake.input.grid,
+        snakemake.input.probes,
+        snakemake.output[0],
+        snakemake.params.encoding,
+    )
+    print(f"packed {summary}")

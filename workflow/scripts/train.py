@@ -1,0 +1,19 @@
+from probeinterp.logs import logged
+from probeinterp.train import train
+
+with logged(snakemake.log[0]):
+    training = snakemake.params.training
+    train(
+        snakemake.wildcards.model,
+        snakemake.input.dataset,
+        snakemake.output.model,
+        **snakemake.params.settings,
+        seed=training["seed"],
+        device=training["device"],
+        threads=snakemake.threads,
+        checkpoint_every=training["checkpoint_every"],
+        max_loss=training["max_loss"],
+        scene=snakemake.wildcards.scene,
+        history_path=snakemake.output.history,
+        summary_path=snakemake.output.summary,
+    )
