@@ -10,6 +10,7 @@ training:
   device: cpu
   seed: 0
   checkpoint_every: 2
+  mixed_precision: true
   cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
   cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
 evaluation: {bootstrap_samples: 200, lpips_net: alex}

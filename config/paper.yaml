@@ -11,6 +11,7 @@ training:
   device: auto
   seed: 0
   checkpoint_every: 256
+  mixed_precision: true
   cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
   cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
 evaluation: {bootstrap_samples: 10000, lpips_net: alex}

@@ -48,8 +48,12 @@ geometry:
       colors: [[0.2, 0.22, 0.25], [0.6, 0.6, 0.62], [0.7, 0.45, 0.1]]
       clearance: 0
 lighting:
-  point_lights:
-    - {position: [8.7, 2.6, -15], intensity: [3, 3.3, 3.6]}
+  point_lights:                   # fill lights under the strips, so the light reaching the walls is sampled well
+    - {position: [8.7, 2.5, -4.5], intensity: [2.5, 2.8, 3.1]}
+    - {position: [8.7, 2.5, -10.7], intensity: [2.5, 2.8, 3.1]}
+    - {position: [8.7, 2.5, -16.9], intensity: [2.5, 2.8, 3.1]}
+    - {position: [8.7, 2.5, -23.1], intensity: [2.5, 2.8, 3.1]}
+render: {spp_scale: 4}
 roi:
   height: 1.2
   polygons: [[[5.7, -1.9], [11.7, -1.9], [11.7, -28.9], [5.7, -28.9]]]

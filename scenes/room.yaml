@@ -54,12 +54,13 @@ geometry:
       size: {x: [14, 14], y: [0.3, 0.3], z: [0.35, 0.35]}
       colors: [[0.3, 0.17, 0.08]]
 lighting:
-  point_lights:
-    - {position: [-2, 3.6, 9], intensity: [18, 14, 9]}
-    - {position: [4, 3.6, 10], intensity: [18, 14, 9]}
-    - {position: [-2, 3.6, 16], intensity: [14, 11, 7]}
-    - {position: [4, 3.6, 20], intensity: [10, 8, 5]}
-    - {position: [1, 3.6, 13], intensity: [12, 10, 7]}
+  point_lights:                   # lamps below the beams; fewer towards the far end
+    - {position: [-2, 3.0, 9], intensity: [14, 11, 7]}
+    - {position: [4, 3.0, 10], intensity: [14, 11, 7]}
+    - {position: [-2, 3.0, 16], intensity: [11, 9, 6]}
+    - {position: [4, 3.0, 20], intensity: [8, 6.5, 4]}
+    - {position: [1, 3.0, 13], intensity: [10, 8, 5.5]}
+render: {spp_scale: 4}            # indoor light bounces a lot: more samples for a clean ground truth
 roi:
   height: 1.3
   polygons: [[[-5, 6], [7, 6], [7, 23], [-5, 23]]]

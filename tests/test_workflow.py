@@ -65,3 +65,8 @@ def test_mini_dag_builds(workdir):
     # nothing left to do: a second run is a no-op
     again = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr
+    # editing one scene file rebuilds that scene's chain and the combined outputs, nothing of the others
+    (workdir / "scenes" / "corridor.yaml").touch()
+    plan = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run").stdout
+    assert "scene=corridor" in plan and "scene=building" not in plan
+    assert "rule train:" in plan and "rule combine_table:" in plan

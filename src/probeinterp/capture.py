@@ -30,7 +30,8 @@ class PanoramaRenderer:
         self.mi, self.dr = mitsuba(threads)
         self.scene = load_mitsuba_scene(self.mi, scene, max_depth)
         self.integrator = self.scene.integrator()
-        self.height, self.width, self.spp = height, 2 * height, spp
+        self.height, self.width = height, 2 * height
+        self.spp = max(1, round(spp * scene.spec.get("render", {}).get("spp_scale", 1)))
 
     def render(self, position, seed: int = 0) -> np.ndarray:
         """HDR radiance (height, width, 3) seen from `position`, averaged over spp jittered rays a pixel."""

@@ -77,13 +77,15 @@ def _atomic_save(obj, path: Path) -> None:
 
 def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int,
           batch_size: int, epochs: int, lr: float, seed: int = 0, device: str = "auto", threads: int | None = None,
-          checkpoint_every: int = 10, max_loss: float = 1e6, scene: str = "", history_path: str | Path | None = None,
+          checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "", history_path: str | Path | None = None,
           summary_path: str | Path | None = None, progress: bool = True) -> dict:
     """Train one model on one scene's packed dataset; write weights + metadata to `out_path`.
 
     A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
     call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
-    `max_loss` (reported scale), stops training with TrainingError.
+    `max_loss` (reported scale), stops training with TrainingError. `mixed_precision` runs the forward
+    pass under bf16 autocast (weights, optimiser and loss stay fp32): about 3x the samples/s on a CPU
+    with bf16 units (python -m probeinterp.bench).
     """
     if model_name not in MODELS:
         raise TrainingError(f"unknown model '{model_name}' (one of {MODELS})")
@@ -96,7 +98,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     data = TrainingSet.load(dataset_path)
     height = data.targets.shape[2]
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
-                "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1]}
+                "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1],
+                "mixed_precision": mixed_precision}
     model = build_model(model_name, height, width, fc_out, data.coords.shape[1]).to(dev)
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr)
@@ -129,8 +132,9 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         total, seen = 0.0, 0
         for index in order.split(batch_size):
             index = index.to(dev)
-            prediction = model(*batches.inputs(index))
-            loss = loss_fn(prediction, batches.target(index).contiguous(memory_format=torch.channels_last))
+            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=mixed_precision):
+                prediction = model(*batches.inputs(index))
+            loss = loss_fn(prediction.float(), batches.target(index).contiguous(memory_format=torch.channels_last))
             optimiser.zero_grad(set_to_none=True)
             loss.backward()
             optimiser.step()

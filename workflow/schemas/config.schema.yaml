@@ -56,6 +56,7 @@ properties:
       encoding: {enum: [ldr, log_hdr], default: ldr}
       device: {enum: [auto, cpu, cuda], default: auto}
       seed: {type: integer, minimum: 0, default: 0}
+      mixed_precision: {type: boolean, default: true, description: bf16 autocast in the forward pass (about 3x faster on CPU)}
       checkpoint_every: {type: integer, minimum: 1, default: 10, description: epochs between checkpoints}
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}

@@ -124,6 +124,7 @@ properties:
     additionalProperties: false
     properties:
       max_depth: {type: integer, minimum: 1}
+      spp_scale: {type: number, exclusiveMinimum: 0, default: 1, description: multiplies the config's spp (noisy indoor scenes)}
   models:
     type: object
     additionalProperties: false

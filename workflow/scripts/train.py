@@ -13,6 +13,7 @@ with logged(snakemake.log[0]):
         threads=snakemake.threads,
         checkpoint_every=training["checkpoint_every"],
         max_loss=training["max_loss"],
+        mixed_precision=training["mixed_precision"],
         scene=snakemake.wildcards.scene,
         history_path=snakemake.output.history,
         summary_path=snakemake.output.summary,

@@ -1,0 +1,79 @@
+"""Benchmarks that print numbers: training throughput of the two CNNs under the options that might help.
+
+Run: `python -m probeinterp.bench --height 64 --width 32` (ratios within one run are what to compare on
+a shared machine; absolute times vary).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from torch import nn
+
+from .models import build_model, parameter_count
+
+
+def _inputs(model_name: str, batch: int, height: int) -> tuple[torch.Tensor, ...]:
+    if model_name == "cnn1":
+        return (torch.rand(batch, 2) * 2 - 1,)
+    return torch.rand(batch, 3, 3, height, 2 * height), torch.full((batch, 3), 1 / 3)
+
+
+def train_throughput(model_name: str, height: int, width: int, fc_out: int, batch: int, *, channels_last: bool,
+                     bf16: bool, compile_model: bool, steps: int) -> float:
+    """Training samples per second (forward, MSE, backward, Adam step), after two warm-up steps."""
+    torch.manual_seed(0)
+    model = build_model(model_name, height, width, fc_out)
+    if channels_last:
+        model = model.to(memory_format=torch.channels_last)
+    step_model = torch.compile(model) if compile_model else model
+    optimiser = torch.optim.Adam(model.parameters(), lr=5e-4)
+    inputs = _inputs(model_name, batch, height)
+    target = torch.rand(batch, 3, height, 2 * height)
+    loss_fn = nn.MSELoss()
+
+    def step():
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = loss_fn(step_model(*inputs).float(), target)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+
+    for _ in range(2):
+        step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps * batch / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--height", type=int, default=64)
+    parser.add_argument("--width", type=int, default=32, help="convolution channels")
+    parser.add_argument("--fc-out", type=int, default=384)
+    parser.add_argument("--batch", type=int, default=16)
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--compile", action="store_true", help="also time torch.compile (slow to start)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    variants = [("eager", {}), ("channels_last", {"channels_last": True}), ("bf16", {"bf16": True}),
+                ("channels_last+bf16", {"channels_last": True, "bf16": True})]
+    if args.compile:
+        variants.append(("compile", {"compile_model": True}))
+    print(f"map {2 * args.height}x{args.height}, width {args.width}, batch {args.batch}, {args.threads} threads")
+    for model_name in ("cnn1", "cnn2"):
+        params = parameter_count(build_model(model_name, args.height, args.width, args.fc_out))
+        base = None
+        for label, options in variants:
+            options = {"channels_last": False, "bf16": False, "compile_model": False, **options}
+            rate = train_throughput(model_name, args.height, args.width, args.fc_out, args.batch, steps=args.steps,
+                                    **options)
+            base = base or rate
+            print(f"{model_name} ({params:,} params) {label:>20}: {rate:8.1f} samples/s  x{rate / base:.2f}")
+
+
+if __name__ == "__main__":
+    main()
