@@ -11,6 +11,6 @@ training:
   seed: 0
   checkpoint_every: 10
   mixed_precision: true
-  cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 60, lr: 0.0005}
-  cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 30, lr: 0.0005}
+  cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
+  cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
 evaluation: {bootstrap_samples: 2000, lpips_net: alex}

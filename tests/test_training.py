@@ -2,36 +2,12 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import base_scene_spec
-from probeinterp.dataset import Normalisation, TrainingSet, decode, encode, pack
+from probeinterp.dataset import Normalisation, TrainingSet, decode, encode
 from probeinterp.models import build_model, parameter_count
-from probeinterp.panorama import to_ldr, write_exr
+from probeinterp.panorama import to_ldr
 from probeinterp.train import TrainingError, train
-from probeinterp.triangulation import Triangulation
 
 H = 32
-
-
-def fake_panorama(position) -> np.ndarray:
-    """A smooth, position-dependent HDR map: enough structure for a network to fit."""
-    rows, cols = np.meshgrid(np.linspace(0, 1, H), np.linspace(0, 1, 2 * H), indexing="ij")
-    x, _, z = position
-    return np.stack([0.2 + 0.1 * x * rows, 0.3 + 0.05 * z * cols, 0.5 * rows * cols], -1).astype(np.float32)
-
-
-@pytest.fixture
-def dataset(make_scene, tmp_path):
-    spec = base_scene_spec()
-    spec["grid"]["spacing"] = [2, 2]
-    spec["points"].update(A=[2.5, 2.5], B=[6.5, 8.5])
-    scene = make_scene(spec)
-    for capture_set, folder in (("grid", "grid-00"), ("probes", "probes")):
-        for name, position in scene.positions(capture_set).items():
-            write_exr(tmp_path / folder / f"{name}.exr", fake_panorama(position), position)
-    triangulation = Triangulation.build(scene.probes)
-    summary = pack(scene, triangulation, [tmp_path / "grid-00"], tmp_path / "probes", tmp_path / "ds.npz", "ldr")
-    assert summary["samples"] == len(scene.grid) == 25
-    return tmp_path / "ds.npz"
 
 
 def test_pack_holds_what_both_networks_need(dataset):
