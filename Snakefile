@@ -10,6 +10,7 @@ include: "workflow/rules/triangulate.smk"
 include: "workflow/rules/dataset.smk"
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/speed.smk"
 include: "workflow/rules/figures.smk"
 
 

@@ -111,3 +111,43 @@ def plot_predictions(panels: dict[str, dict[str, dict[str, np.ndarray]]], path: 
                 if c == 0:
                     ax.set_ylabel(f"{scene}\n{point}", fontsize=8)
         save(fig, target)
+
+
+def plot_tradeoff(frame: "pd.DataFrame", path: str | Path) -> None:
+    """Time per prediction against held-out MSE and FLIP, per scene; the Pareto front (time, MSE) joined."""
+    scenes = list(dict.fromkeys(frame["scene"]))
+    fig, axes = plt.subplots(2, len(scenes), figsize=(3.6 * len(scenes), 6.4), squeeze=False)
+    for c, scene in enumerate(scenes):
+        group = frame[frame["scene"] == scene].sort_values("total_ms")
+        for r, metric in enumerate(("heldout_mse", "heldout_flip")):
+            ax = axes[r, c]
+            for _, row in group.iterrows():
+                ax.scatter(row["total_ms"], row[metric], s=40, marker="o" if row["pareto"] else "x")
+                ax.annotate(row["method"], (row["total_ms"], row[metric]), fontsize=7, xytext=(3, 3),
+                            textcoords="offset points")
+            front = group[group["pareto"]]
+            if r == 0:
+                ax.plot(front["total_ms"], front[metric], "k--", lw=0.8, label="Pareto front")
+                ax.set_title(scene, fontsize=10)
+                ax.legend(fontsize=7)
+            ax.set_xscale("log")
+            ax.set_xlabel("time per prediction [ms]")
+            ax.set_ylabel(metric.replace("heldout_", "held-out ").upper())
+            ax.grid(alpha=0.3)
+    save(fig, path)
+
+
+def plot_smoothness(changes: dict[str, dict[str, np.ndarray]], path: str | Path) -> None:
+    """Frame-to-frame map change along the render-loop path, per scene: methods against ground truth."""
+    fig, axes = _grid_of_axes(len(changes), 1, (9, 2.6))
+    for ax, (scene, by_method) in zip(axes, changes.items()):
+        for method, change in by_method.items():
+            style = {"color": "k", "lw": 2, "label": "ground truth (realtime_probe)"} if method == "realtime_probe" \
+                else {"lw": 1, "label": method}
+            ax.plot(np.arange(1, len(change) + 1), change, **style)
+        ax.set_title(scene, fontsize=10)
+        ax.set_xlabel("frame")
+        ax.set_ylabel("mean |change| (LDR)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=3)
+    save(fig, path)

@@ -12,7 +12,8 @@ import torch
 
 from .dataset import Normalisation, decode, to_unit
 from .models import build_model
-from .panorama import read_exr
+from .panorama import read_exr, to_ldr
+from .speed import optimise_for_inference
 from .triangulation import Triangulation
 
 PROBE_METHODS = ("idw", "barycentric", "nearest")
@@ -34,7 +35,7 @@ class ProbeBlend:
         maps = np.stack([read_exr(Path(probes_dir) / f"{i}.exr")[0] for i in triangulation.ids])
         return cls(name, maps, triangulation)
 
-    def blend(self, position) -> tuple[np.ndarray, np.ndarray]:
+    def prepare(self, position) -> tuple[np.ndarray, np.ndarray]:
         """(probe indices, weights) this method uses at `position` (x, y, z)."""
         xz = np.asarray(position, dtype=np.float64)[[0, 2]]
         if self.name == "nearest":
@@ -43,57 +44,99 @@ class ProbeBlend:
             return self.triangulation.idw(xz)
         return self.triangulation.locate(xz)
 
-    def predict(self, position) -> np.ndarray:
-        indices, weights = self.blend(position)
+    def run(self, prepared: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """The blend of linear HDR radiance: sum_i w_i * probe_i."""
+        indices, weights = prepared
+        if len(indices) == 1:
+            return self.probe_maps[indices[0]]
         return np.tensordot(weights.astype(np.float32), self.probe_maps[indices], axes=1)
+
+    def to_image(self, output: np.ndarray, exposure: float) -> np.ndarray:
+        return to_ldr(output, exposure)
+
+    def predict(self, position) -> np.ndarray:
+        return self.run(self.prepare(position))
+
+    def resized(self, height: int, seed: int = 0) -> "ProbeBlend":
+        """The same blend over random probe maps of another size: for timing only."""
+        rng = np.random.default_rng(seed)
+        maps = rng.uniform(0, 2, (len(self.probe_maps), height, 2 * height, 3)).astype(np.float32)
+        return ProbeBlend(self.name, maps, self.triangulation)
 
 
 class CNNMethod:
     """A trained CNN1 or CNN2, loaded from its .pt file with everything needed to predict."""
 
-    def __init__(self, model_path: str | Path, device: str = "cpu"):
-        saved = torch.load(model_path, map_location=device, weights_only=False)
+    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False):
+        """`saved`: the contents of a model file. `fast`: the inference-optimised network (batch norm
+        folded, channels_last, bf16 where its maps agree with fp32; see speed.py)."""
+        self.saved, self.fast = saved, fast
         settings = saved["settings"]
         self.name = settings["model"]
         self.settings = settings
         self.device = torch.device(device)
         self.model = build_model(self.name, settings["height"], settings["width"], settings["fc_out"],
                                  settings["in_features"]).to(self.device)
-        self.model.load_state_dict(saved["state_dict"])
+        if saved["state_dict"] is not None:
+            self.model.load_state_dict(saved["state_dict"])
         self.model.eval()
+        self.dtype = torch.float32
         self.encoding, self.exposure = settings["encoding"], float(saved["exposure"])
         self.normalisation = Normalisation.from_dict(saved["normalisation"])
         self.triangulation = Triangulation.from_dict(saved["triangulation"])
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
-        self.summary = saved["summary"]
+        if fast:
+            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()[:1]))
 
-    def inputs(self, positions: np.ndarray) -> tuple[torch.Tensor, ...]:
-        """The network's input tensors for a batch of positions (n, 3)."""
-        positions = np.atleast_2d(positions)
+    @classmethod
+    def load(cls, model_path: str | Path, device: str = "cpu", fast: bool = False) -> "CNNMethod":
+        return cls(torch.load(model_path, map_location=device, weights_only=False), device, fast)
+
+    def probe_positions(self) -> np.ndarray:
+        xz = self.triangulation.positions
+        return np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
+
+    def resized(self, height: int, seed: int = 0) -> "CNNMethod":
+        """The same architecture at another map size with untrained weights and random probe maps: for
+        timing only (time does not depend on weight or pixel values); never for accuracy."""
+        torch.manual_seed(seed)
+        maps = torch.randint(0, 256, (len(self.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
+        saved = dict(self.saved, state_dict=None, settings=dict(self.settings, height=height), probe_maps=maps)
+        return CNNMethod(saved, str(self.device), self.fast)
+
+    def prepare(self, positions) -> tuple[torch.Tensor, ...]:
+        """The network's input tensors for a position (3,) or a batch of positions (n, 3)."""
+        positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
         if self.name == "cnn1":
-            return (torch.from_numpy(self.normalisation(positions)).to(self.device),)
+            return (torch.from_numpy(self.normalisation(positions)).to(self.device, self.dtype),)
         located = [self.triangulation.idw(p[[0, 2]]) for p in positions]
         triangles = torch.as_tensor(np.array([t for t, _ in located]), device=self.device)
         weights = torch.as_tensor(np.array([w for _, w in located], dtype=np.float32), device=self.device)
-        return self.probe_maps[triangles], weights
+        return self.probe_maps[triangles].to(self.dtype), weights.to(self.dtype)
 
     @torch.inference_mode()
-    def forward(self, positions: np.ndarray) -> torch.Tensor:
-        return self.model(*self.inputs(positions))
+    def run(self, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return self.model(*inputs)
+
+    def to_image(self, output: torch.Tensor, exposure: float | None = None) -> np.ndarray:
+        """The first map of a network output as an LDR image (for LDR training, the output is one)."""
+        if self.encoding == "ldr":
+            return (output[0].float().clamp(0, 1) * 255).round().to(torch.uint8).permute(1, 2, 0).cpu().numpy()
+        return to_ldr(decode(output[0].float().cpu().numpy(), self.exposure, self.encoding), self.exposure)
 
     def predict(self, position) -> np.ndarray:
-        unit = self.forward(np.asarray(position, dtype=np.float64))[0].float().cpu().numpy()
+        unit = self.run(self.prepare(position))[0].float().cpu().numpy()
         return decode(unit, self.exposure, self.encoding)
 
 
 def load_methods(names: list[str], models_dir: str | Path, probes_dir: str | Path,
-                 triangulation: Triangulation) -> dict:
+                 triangulation: Triangulation, fast: bool = False) -> dict:
     """Methods by name: CNNs from `<models_dir>/<name>.pt`, probe baselines from the probe EXRs."""
     methods = {}
     probe_maps = None
     for name in names:
         if name in CNN_METHODS:
-            methods[name] = CNNMethod(Path(models_dir) / f"{name}.pt")
+            methods[name] = CNNMethod.load(Path(models_dir) / f"{name}.pt", fast=fast)
         else:
             if probe_maps is None:
                 probe_maps = ProbeBlend.from_files("idw", probes_dir, triangulation).probe_maps

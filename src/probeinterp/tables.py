@@ -36,3 +36,25 @@ def training_time_table(summaries: pd.DataFrame) -> pd.DataFrame:
     """Paper Table 2: training wall time per scene and model, with the throughput and hardware."""
     return summaries[["scene", "model", "width", "parameters", "epochs", "samples", "wall_s", "samples_per_s",
                       "device", "threads"]]
+
+
+def pareto_front(frame: pd.DataFrame, cost: str, error: str) -> pd.Series:
+    """True where no other row of `frame` is at least as fast and as accurate, and strictly better in one."""
+    values = frame[[cost, error]].to_numpy()
+    dominated = [((values <= v).all(axis=1) & (values < v).any(axis=1)).any() for v in values]
+    return pd.Series([not d for d in dominated], index=frame.index)
+
+
+def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame) -> pd.DataFrame:
+    """Per scene and method: time per prediction (fp32 and optimised, at the trained map size) against
+    held-out accuracy, with the Pareto front on (fp32 time, MSE) marked per scene."""
+    trained = timing[~timing["weights"].str.contains("timing only")]
+    fp32 = trained[~trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
+    optimised = trained[trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
+    accuracy = heldout.pivot_table(index=["scene", "method"], columns="metric", values="mean")
+    frame = pd.DataFrame({"total_ms": fp32, "optimised_total_ms": optimised}).join(accuracy[["mse", "flip"]])
+    frame = frame.reset_index().rename(columns={"mse": "heldout_mse", "flip": "heldout_flip"})
+    frame["pareto"] = False
+    for _, group in frame.groupby("scene"):
+        frame.loc[group.index, "pareto"] = pareto_front(group, "total_ms", "heldout_mse")
+    return frame

@@ -80,4 +80,7 @@ def get_final_outputs():
         *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout"]),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
+        *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),
+        "results/figures/tradeoff.png",
+        "results/figures/smoothness.png",
     ]

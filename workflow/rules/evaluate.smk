@@ -61,7 +61,7 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout",
+        table="mse|lpips|flip|heldout|timing|fps|smoothness",
     log:
         "results/logs/tables/{table}.log",
     conda:

@@ -61,6 +61,16 @@ properties:
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}
       cnn2: {$ref: "#/definitions/model", default: {}}
+  speed:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      repeats: {type: integer, minimum: 1, default: 1000, description: consecutive predictions timed per method (paper 1000)}
+      full_size_height: {type: integer, minimum: 32, multipleOf: 32, default: 256, description: also time at this map height (paper 256)}
+      full_size_repeats: {type: integer, minimum: 1, default: 100}
+      loop_frames: {type: integer, minimum: 3, default: 90, description: frames of the mirror-sphere render loop}
+      frame_size: {type: integer, minimum: 16, default: 128}
   evaluation:
     type: object
     additionalProperties: false

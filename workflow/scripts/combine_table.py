@@ -8,5 +8,11 @@ with logged(snakemake.log[0]):
     metric = snakemake.wildcards.table
     if metric == "heldout":
         write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
+    elif metric == "timing":
+        write_table(frame, snakemake.output[0], index=["method", "variant", "map_size"], columns="scene",
+                    values="total_ms")
+    elif metric in ("fps", "smoothness"):
+        value = "fps" if metric == "fps" else "max_excess"
+        write_table(frame, snakemake.output[0], index="method", columns="scene", values=value)
     else:
         write_table(frame, snakemake.output[0], index=["scene", "point"], columns="method", values=metric)

@@ -1,0 +1,117 @@
+"""A render loop like an engine's: a mirror sphere moves along a path through the ROI; every frame asks a
+method for the environment map at the sphere's position and shades the sphere by reflection lookup,
+composited over a fixed background. Measures frames per second (paper Table 13) and how smoothly each
+method's map changes from frame to frame against ground truth rendered along the same path.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .panorama import direction_to_pixel, to_ldr
+
+
+def path_through(points: list[np.ndarray], frames: int) -> np.ndarray:
+    """`frames` positions evenly spaced (by arc length) along the polyline through `points` (n, 3)."""
+    points = np.asarray(points, dtype=np.float64)
+    lengths = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))]
+    s = np.linspace(0.0, lengths[-1], frames)
+    return np.stack([np.interp(s, lengths, points[:, k]) for k in range(3)], axis=1)
+
+
+class MirrorSphereView:
+    """A camera looking along +z at a mirror sphere that fills the middle of a `size` x `size` frame.
+
+    The camera follows the sphere, so each pixel's reflection direction never changes: the per-pixel
+    lookup into the environment map is computed once, and a frame costs one gather.
+    """
+
+    def __init__(self, size: int, map_height: int, background: np.ndarray):
+        v, u = np.meshgrid(np.linspace(1, -1, size), np.linspace(-1, 1, size), indexing="ij")
+        radius = 0.8
+        x, y = u / radius, v / radius
+        self.inside = x**2 + y**2 < 1.0
+        nz = np.sqrt(np.clip(1.0 - x**2 - y**2, 0.0, 1.0))
+        # camera space: right = -x_world, up = +y, forward = +z; the sphere's normal faces the camera (-z)
+        normal = np.stack([-x, y, -nz], axis=-1)
+        view = np.array([0.0, 0.0, 1.0])
+        reflected = view - 2.0 * (normal @ view)[..., None] * normal
+        self.rows, self.cols = direction_to_pixel(reflected[self.inside], map_height, 2 * map_height)
+        # the background: the view straight ahead (+z) through a 90 degree pinhole, looked up once
+        ahead = np.stack([-u, v, np.ones_like(u)], axis=-1)
+        b_rows, b_cols = direction_to_pixel(ahead, background.shape[0], background.shape[1])
+        self.background = background[b_rows, b_cols]
+
+    def shade(self, ldr_map: np.ndarray) -> np.ndarray:
+        frame = self.background.copy()
+        frame[self.inside] = ldr_map[self.rows, self.cols]
+        return frame
+
+
+def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, keep_every: int = 0):
+    """Render the loop with one method -> (frames per second, LDR maps per frame, kept frames)."""
+    maps, kept = [], []
+    method.to_image(method.run(method.prepare(path[0])), exposure)  # warm-up, not timed
+    start = time.perf_counter()
+    for k, position in enumerate(path):
+        ldr_map = method.to_image(method.run(method.prepare(position)), exposure)
+        frame = view.shade(ldr_map)
+        maps.append(ldr_map)
+        if keep_every and k % keep_every == 0:
+            kept.append(frame)
+    elapsed = time.perf_counter() - start
+    return len(path) / elapsed, maps, kept
+
+
+class RealtimeProbe:
+    """The paper's real-time reflection probe: a Mitsuba render of the panorama at the sphere every frame."""
+
+    name = "realtime_probe"
+
+    def __init__(self, renderer):
+        self.renderer = renderer
+
+    def prepare(self, position):
+        return position
+
+    def run(self, position):
+        return self.renderer.render(position)
+
+    def to_image(self, output, exposure):
+        return to_ldr(output, exposure)
+
+
+def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
+    """Mean absolute LDR change between consecutive maps (len(maps) - 1 values)."""
+    stack = np.stack(maps).astype(np.float32)
+    return np.abs(np.diff(stack, axis=0)).mean(axis=(1, 2, 3))
+
+
+def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
+            frame_size: int, strip_frames: int = 6):
+    """Run the loop for the real-time probe and every method.
+
+    Returns (fps rows, smoothness rows, per-frame map change by method, strip of frames with one row per
+    method). The real-time probe's renders are the ground truth that smoothness is measured against, and
+    its first one is the background of every frame.
+    """
+    background = to_ldr(realtime.run(path[0]), exposure)
+    view = MirrorSphereView(frame_size, background.shape[0], background)
+    keep_every = max(1, len(path) // strip_frames)
+    runs = {name: run_loop(method, path, view, exposure, keep_every)
+            for name, method in [(realtime.name, realtime), *methods.items()]}
+    truth_change = frame_changes(runs[realtime.name][1])
+    fps_rows, smooth_rows, changes = [], [], {}
+    map_size = f"{background.shape[1]}x{background.shape[0]}"
+    for name, (fps, maps, _) in runs.items():
+        change = frame_changes(maps)
+        excess = change - truth_change
+        changes[name] = change
+        fps_rows.append({"scene": scene_name, "method": name, "fps": fps, "frames": len(path), "map_size": map_size,
+                         "frame_size": f"{frame_size}x{frame_size}"})
+        smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
+                            "max_change": float(change.max()), "mean_excess": float(excess.mean()),
+                            "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean())})
+    strip = np.concatenate([np.concatenate(frames[:strip_frames], axis=1) for _, _, frames in runs.values()], axis=0)
+    return fps_rows, smooth_rows, changes, strip

@@ -1,0 +1,90 @@
+"""Fast inference and prediction timing (paper section 4.2).
+
+Inference optimisation: eval mode, no autograd, batch norm folded into the convolutions, channels_last
+memory, and bf16 only where its maps agree with fp32 within BF16_TOLERANCE (otherwise refused, fp32 kept).
+"""
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import torch
+from torch.fx.experimental.optimization import fuse
+
+log = logging.getLogger(__name__)
+# bf16 is accepted when its LDR maps differ from fp32 by at most this (0-255 levels): mean, max
+BF16_TOLERANCE = (1.0, 16.0)
+
+
+def _ldr_levels(output: torch.Tensor) -> torch.Tensor:
+    return output.float().clamp(0, 1) * 255
+
+
+def reduced_precision_error(model: torch.nn.Module, inputs: tuple[torch.Tensor, ...],
+                            dtype: torch.dtype) -> tuple[float, float]:
+    """(mean, max) absolute difference in LDR levels between fp32 and `dtype` inference on `inputs`."""
+    with torch.inference_mode():
+        reference = _ldr_levels(model(*inputs))
+        reduced = _ldr_levels(model.to(dtype)(*(x.to(dtype) for x in inputs)))
+    model.to(torch.float32)
+    diff = (reference - reduced).abs()
+    return float(diff.mean()), float(diff.max())
+
+
+def optimise_for_inference(model: torch.nn.Module, example_inputs: tuple[torch.Tensor, ...],
+                           allow_bf16: bool = True) -> tuple[torch.nn.Module, torch.dtype]:
+    """The model ready for fast inference and the dtype its inputs must have."""
+    model = model.eval()
+    if any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules()):
+        model = fuse(model)  # folds each BatchNorm into the convolution before it
+    model = model.to(memory_format=torch.channels_last)
+    if not allow_bf16:
+        return model, torch.float32
+    mean, worst = reduced_precision_error(model, example_inputs, torch.bfloat16)
+    if mean <= BF16_TOLERANCE[0] and worst <= BF16_TOLERANCE[1]:
+        return model.to(torch.bfloat16), torch.bfloat16
+    log.info("bf16 refused: differs from fp32 by %.2f mean / %.1f max LDR levels (tolerance %s)", mean, worst,
+             BF16_TOLERANCE)
+    return model, torch.float32
+
+
+def time_method(method, positions: np.ndarray, repeats: int, exposure: float) -> dict:
+    """Mean time (ms) over `repeats` consecutive predictions along `positions`: the total (input
+    preparation, prediction, conversion to an LDR image) and the prediction alone."""
+    positions = np.asarray(positions, dtype=np.float64)
+    for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
+        method.to_image(method.run(method.prepare(position)), exposure)
+    total = predict = 0.0
+    for k in range(repeats):
+        t0 = time.perf_counter()
+        prepared = method.prepare(positions[k % len(positions)])
+        t1 = time.perf_counter()
+        output = method.run(prepared)
+        t2 = time.perf_counter()
+        method.to_image(output, exposure)
+        t3 = time.perf_counter()
+        total += t3 - t0
+        predict += t2 - t1
+    return {"total_ms": 1e3 * total / repeats, "predict_ms": 1e3 * predict / repeats}
+
+
+
+def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure: float, repeats: int,
+                full_height: int, full_repeats: int) -> list[dict]:
+    """Timing rows of every method at the trained map size and, with twins, at `full_height`."""
+    rows = []
+    for name, method in methods.items():
+        variant = f"optimised ({str(method.dtype).removeprefix('torch.')})" if getattr(method, "fast", False) \
+            else ("fp32" if hasattr(method, "model") else "numpy fp32")
+        height = method.settings["height"] if hasattr(method, "settings") else method.probe_maps.shape[1]
+        sizes = [(height, method, repeats, "trained" if hasattr(method, "model") else "captured probes")]
+        if full_height != height:
+            sizes.append((full_height, method.resized(full_height), full_repeats,
+                          "untrained twin (timing only)" if hasattr(method, "model") else "synthetic probes (timing only)"))
+        for size, timed, count, inputs in sizes:
+            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": variant,
+                         "map_size": f"{2 * size}x{size}", **time_method(timed, positions, count, exposure),
+                         "repeats": count, "batch_size": 1, "device": "cpu", "threads": torch.get_num_threads(),
+                         "weights": inputs})
+    return rows

@@ -1,0 +1,39 @@
+import numpy as np
+import pandas as pd
+import torch
+from PIL import Image
+
+from probeinterp.capture import PanoramaRenderer
+from probeinterp.config import load_scene
+from probeinterp.logs import logged
+from probeinterp.methods import CNN_METHODS, load_methods
+from probeinterp.render_loop import RealtimeProbe, measure, path_through
+from probeinterp.speed import timing_rows
+from probeinterp.tables import write_table
+from probeinterp.triangulation import Triangulation
+
+with logged(snakemake.log[0]):
+    torch.set_num_threads(snakemake.threads)
+    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    speed, render = snakemake.params.speed, snakemake.params.render
+    triangulation = Triangulation.from_json(snakemake.input.triangulation)
+    models_dir = snakemake.input.models[0].rsplit("/", 1)[0]
+    plain = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation)
+    fast = load_methods(CNN_METHODS, models_dir, snakemake.input.probes, triangulation, fast=True)
+    points = scene.positions("points")
+    path = path_through([points[p] for p in ("A", "C", "B", "D")], speed["loop_frames"])
+
+    timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
+    timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],
+                         speed["full_size_repeats"])
+    write_table(pd.DataFrame(timing), snakemake.output.timing, index=["method", "variant"], columns="map_size",
+                values="total_ms")
+
+    renderer = PanoramaRenderer(scene, render["height"], render["spp"], render["max_depth"], snakemake.threads)
+    loop_methods = {**fast, **{k: v for k, v in plain.items() if k not in fast}}
+    fps, smoothness, changes, strip = measure(scene.name, loop_methods, RealtimeProbe(renderer), path,
+                                              scene.exposure, speed["frame_size"])
+    write_table(pd.DataFrame(fps), snakemake.output.fps)
+    write_table(pd.DataFrame(smoothness), snakemake.output.smoothness)
+    np.savez(snakemake.output.changes, **changes)
+    Image.fromarray(strip).save(snakemake.output.strip)

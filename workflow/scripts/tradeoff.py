@@ -1,0 +1,10 @@
+import pandas as pd
+
+from probeinterp.figures import plot_tradeoff
+from probeinterp.logs import logged
+from probeinterp.tables import tradeoff_table, write_table
+
+with logged(snakemake.log[0]):
+    frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout))
+    write_table(frame, snakemake.output.table)
+    plot_tradeoff(frame, snakemake.output.figure)
