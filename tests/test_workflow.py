@@ -43,7 +43,8 @@ def test_mini_dag_builds(workdir):
     result = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml")
     assert result.returncode == 0, result.stderr[-4000:]
     results = workdir / "results"
-    for figure in ("triangulation.png", "scenes.png", "loss_curves.png", "predictions.png", "error_maps.png"):
+    for figure in ("triangulation.png", "scenes.png", "loss_curves.png", "predictions.png", "error_maps.png",
+                   "tradeoff.png", "smoothness.png", "render_loop_building.png"):
         assert (results / "figures" / figure).stat().st_size > 10_000
     for scene in ("building", "corridor"):
         assert len(list((results / scene / "probes").glob("*.exr"))) == 25
@@ -62,6 +63,15 @@ def test_mini_dag_builds(workdir):
     loss = pd.read_csv(results / "tables" / "loss.csv")
     assert len(loss) == 4 and (loss["last_loss"] > 0).all()
     assert len(pd.read_csv(results / "tables" / "training_time.csv")) == 4
+    fps = pd.read_csv(results / "tables" / "fps.csv")
+    assert set(fps["method"]) == {"cnn1", "cnn2", "idw", "nearest", "barycentric", "realtime_probe"}
+    assert (fps["fps"] > 0).all()
+    timing = pd.read_csv(results / "tables" / "timing.csv")
+    assert {"total_ms", "predict_ms", "device", "threads", "batch_size", "map_size"} <= set(timing.columns)
+    assert (timing["total_ms"] >= timing["predict_ms"]).all()
+    tradeoff = pd.read_csv(results / "tables" / "tradeoff.csv")
+    assert tradeoff.groupby("scene")["pareto"].any().all()
+    assert len(pd.read_csv(results / "tables" / "smoothness.csv")) == 2 * 6
     # nothing left to do: a second run is a no-op
     again = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr

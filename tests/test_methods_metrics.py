@@ -1,0 +1,155 @@
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from probeinterp.methods import CNNMethod, ProbeBlend
+from probeinterp.metrics import Lpips, LpipsUnavailable, bootstrap_mean, flip_map, lpips_or_reason, mse
+from probeinterp.panorama import direction_to_pixel, to_ldr
+from probeinterp.render_loop import MirrorSphereView, frame_changes, path_through, run_loop
+from probeinterp.speed import optimise_for_inference, reduced_precision_error, time_method
+from probeinterp.tables import pareto_front
+from probeinterp.train import train
+from probeinterp.triangulation import Triangulation
+
+PROBES = {"P0": np.array([0.0, 0.0]), "P1": np.array([10.0, 0.0]), "P2": np.array([0.0, 10.0]),
+          "P3": np.array([10.0, 10.0])}
+
+
+def constant_maps(values) -> np.ndarray:
+    return np.stack([np.full((8, 16, 3), v, np.float32) for v in values])
+
+
+@pytest.fixture
+def blends():
+    tri = Triangulation.build(PROBES)
+    maps = constant_maps([0.1, 0.4, 0.7, 1.0])
+    return {name: ProbeBlend(name, maps, tri) for name in ("idw", "barycentric", "nearest")}
+
+
+@pytest.mark.parametrize("name", ["idw", "barycentric", "nearest"])
+def test_every_probe_method_reproduces_a_probe_at_its_position(blends, name):
+    np.testing.assert_allclose(blends[name].predict([10.0, 1.0, 0.0]), 0.4, rtol=1e-6)
+
+
+def test_blends_are_convex_combinations(blends):
+    for method in blends.values():
+        value = method.predict([3.0, 1.0, 4.0])
+        assert 0.1 <= value.min() and value.max() <= 1.0
+
+
+def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
+    for name in ("cnn1", "cnn2"):
+        train(name, dataset, tmp_path / f"{name}.pt", width=8, fc_out=64, batch_size=5, epochs=2, lr=1e-3,
+              progress=False)
+        method = CNNMethod.load(tmp_path / f"{name}.pt")
+        hdr = method.predict([3.0, 1.0, 4.0])
+        assert hdr.shape == (32, 64, 3) and np.isfinite(hdr).all()
+        np.testing.assert_array_equal(to_ldr(hdr), method.to_image(method.run(method.prepare([3.0, 1.0, 4.0]))))
+        fast = CNNMethod.load(tmp_path / f"{name}.pt", fast=True)
+        diff = np.abs(fast.to_image(fast.run(fast.prepare([3.0, 1.0, 4.0]))).astype(int) - to_ldr(hdr).astype(int))
+        assert diff.mean() <= 1.0 and diff.max() <= 16  # speed.BF16_TOLERANCE, or fp32 kept
+        twin = method.resized(64)
+        assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+
+
+def test_bf16_is_refused_when_it_disagrees(monkeypatch):
+    import probeinterp.speed as speed
+    from probeinterp.models import build_model
+
+    model = build_model("cnn1", 32, 8, 64).eval()
+    example = (torch.rand(1, 2),)
+    monkeypatch.setattr(speed, "BF16_TOLERANCE", (0.0, 0.0))
+    _, dtype = optimise_for_inference(model, example)
+    assert dtype == torch.float32
+    mean, worst = reduced_precision_error(build_model("cnn1", 32, 8, 64).eval(), example, torch.bfloat16)
+    assert np.isfinite(mean) and worst >= mean
+
+
+def test_folding_batch_norm_keeps_the_output():
+    from probeinterp.models import build_model
+
+    torch.manual_seed(0)
+    model = build_model("cnn1", 32, 8, 64)
+    model.train()
+    model(torch.rand(8, 2))  # give the batch-norm layers non-trivial running statistics
+    model.eval()
+    x = torch.rand(3, 2)
+    with torch.inference_mode():
+        reference = model(x)
+        fused, _ = optimise_for_inference(model, (x,), allow_bf16=False)
+        torch.testing.assert_close(fused(x), reference, rtol=1e-4, atol=1e-5)
+
+
+def test_mse_and_flip_known_values():
+    a = np.zeros((8, 16, 3), np.uint8)
+    b = np.full((8, 16, 3), 10, np.uint8)
+    assert mse(a, b) == 100.0 and mse(a, a) == 0.0
+    error, mean = flip_map(a, a)
+    assert mean == 0.0 and error.shape == (8, 16)
+    assert flip_map(a, b)[1] > 0
+
+
+@pytest.mark.parametrize("radiance", [0.0, 1e5])
+def test_hdr_extremes_stay_finite_through_every_metric(radiance):
+    hdr = np.full((16, 32, 3), radiance, np.float32)
+    other = np.full((16, 32, 3), 0.5, np.float32)
+    ldr, ref = to_ldr(hdr), to_ldr(other)
+    assert np.isfinite(mse(ref, ldr)) and np.isfinite(flip_map(ref, ldr)[1])
+
+
+def test_lpips_without_backbone_weights_is_unavailable_with_the_path(tmp_path, monkeypatch):
+    monkeypatch.setenv("TORCH_HOME", str(tmp_path))
+    with pytest.raises(LpipsUnavailable, match="alexnet-owt-7be5be79.pth"):
+        Lpips()
+    metric, status = lpips_or_reason()
+    assert metric is None and status.startswith("unavailable") and str(tmp_path) in status
+
+
+def test_lpips_plumbing_with_a_random_backbone_is_never_real():
+    metric = Lpips(random_backbone=True)
+    a = np.random.default_rng(0).integers(0, 256, (64, 128, 3), dtype=np.uint8)
+    assert metric.is_real is False
+    assert metric(a, a) == pytest.approx(0.0, abs=1e-6) and np.isfinite(metric(a, 255 - a))
+
+
+def test_bootstrap_interval_brackets_the_mean():
+    values = np.random.default_rng(1).normal(10, 2, 50)
+    mean, low, high = bootstrap_mean(values, 500)
+    assert low < mean < high and mean == pytest.approx(values.mean())
+    assert bootstrap_mean(np.array([3.0]), 500) == (3.0, 3.0, 3.0)
+
+
+def test_pareto_front():
+    frame = pd.DataFrame({"t": [1, 2, 3, 2.5], "e": [10, 5, 1, 6]})
+    assert pareto_front(frame, "t", "e").tolist() == [True, True, True, False]
+
+
+def test_path_is_evenly_spaced_through_its_points():
+    path = path_through([np.array([0.0, 1, 0]), np.array([10.0, 1, 0]), np.array([10.0, 1, 10])], 21)
+    np.testing.assert_allclose(path[0], [0, 1, 0])
+    np.testing.assert_allclose(path[-1], [10, 1, 10])
+    np.testing.assert_allclose(np.linalg.norm(np.diff(path, axis=0), axis=1), 1.0)
+
+
+def test_mirror_sphere_centre_reflects_back_towards_the_camera():
+    env = np.zeros((16, 32, 3), np.uint8)
+    row, col = direction_to_pixel((0, 0, -1), 16, 32)
+    env[row, col] = 255
+    view = MirrorSphereView(33, 16, np.zeros((16, 32, 3), np.uint8))
+    assert view.shade(env)[16, 16].tolist() == [255, 255, 255]
+
+
+def test_nearest_probe_popping_shows_as_a_spike(blends):
+    path = path_through([np.array([1.0, 1, 1]), np.array([9.0, 1, 1])], 40)
+    view = MirrorSphereView(16, 8, np.zeros((8, 16, 3), np.uint8))
+    _, nearest_maps, _ = run_loop(blends["nearest"], path, view, 0.0)
+    _, idw_maps, _ = run_loop(blends["idw"], path, view, 0.0)
+    nearest, idw = frame_changes(nearest_maps), frame_changes(idw_maps)
+    assert nearest.max() > 5 * idw.max()
+    assert (nearest > 0).sum() == 1  # one switch from P0 to P1, nothing in between
+
+
+def test_time_method_reports_both_times(blends):
+    times = time_method(blends["idw"], np.array([[3.0, 1, 4], [4.0, 1, 3]]), 5, 0.0)
+    assert 0 < times["predict_ms"] <= times["total_ms"]
