@@ -3,7 +3,7 @@ VENV ?= $(if $(VIRTUAL_ENV),$(VIRTUAL_ENV),.venv)
 CORES ?= 2
 STAMP := $(VENV)/.probeinterp-installed
 
-.PHONY: setup run mini test lint
+.PHONY: setup run mini test lint report
 
 setup: $(STAMP)
 
@@ -21,3 +21,6 @@ test: $(STAMP)
 
 lint: $(STAMP)
 	$(VENV)/bin/snakemake --lint
+
+report: $(STAMP)
+	$(VENV)/bin/snakemake --report results/report.html

@@ -38,6 +38,12 @@ def test_bad_config_fails_before_any_job(workdir):
     assert not (workdir / "results").exists()
 
 
+def test_unknown_scene_target_is_named(workdir):
+    result = run(workdir, "-c1", "results/atlantis/triangulation.json", "--configfile", "config/mini.yaml", "-n")
+    assert result.returncode != 0
+    assert "unknown scene 'atlantis'" in result.stdout + result.stderr
+
+
 @pytest.mark.smoke
 def test_mini_dag_builds(workdir):
     result = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml")
@@ -72,6 +78,9 @@ def test_mini_dag_builds(workdir):
     tradeoff = pd.read_csv(results / "tables" / "tradeoff.csv")
     assert tradeoff.groupby("scene")["pareto"].any().all()
     assert len(pd.read_csv(results / "tables" / "smoothness.csv")) == 2 * 6
+    report = run(workdir, "--report", "report.html", "--configfile", "config/mini.yaml")
+    assert report.returncode == 0, report.stderr[-2000:]
+    assert "Pareto front" in (workdir / "report.html").read_text(errors="replace")
     # nothing left to do: a second run is a no-op
     again = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr

@@ -3,7 +3,7 @@ rule train:
     input:
         dataset="results/{scene}/dataset.npz",
     output:
-        model=protected("results/{scene}/models/{model}.pt"),
+        model="results/{scene}/models/{model}.pt",
         history="results/{scene}/models/{model}_loss.csv",
         summary="results/{scene}/models/{model}_summary.json",
     params:
