@@ -153,3 +153,12 @@ def test_nearest_probe_popping_shows_as_a_spike(blends):
 def test_time_method_reports_both_times(blends):
     times = time_method(blends["idw"], np.array([[3.0, 1, 4], [4.0, 1, 3]]), 5, 0.0)
     assert 0 < times["predict_ms"] <= times["total_ms"]
+
+
+def test_timing_rows_label_full_size_twins(blends):
+    from probeinterp.speed import timing_rows
+
+    rows = timing_rows("s", {"idw": blends["idw"]}, np.array([[3.0, 1, 4]]), 0.0, repeats=3, full_height=32,
+                       full_repeats=2)
+    assert [(r["map_size"], r["weights"], r["repeats"]) for r in rows] == [
+        ("16x8", "captured probes", 3), ("64x32", "synthetic probes (timing only)", 2)]

@@ -29,6 +29,7 @@ def _grid_of_axes(count: int, cols: int, size: tuple[float, float]):
 def save(fig, path: str | Path) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
 

@@ -25,10 +25,18 @@ class ProbeBlend:
     """Interpolated reflection probes: IDW over the enclosing triangle (the paper's baseline),
     barycentric (linear) over it, or the nearest probe alone."""
 
-    def __init__(self, name: str, probe_maps: np.ndarray, triangulation: Triangulation):
+    variant = "numpy fp32"
+
+    def __init__(self, name: str, probe_maps: np.ndarray, triangulation: Triangulation,
+                 inputs_label: str = "captured probes"):
         if name not in PROBE_METHODS:
             raise ValueError(f"unknown probe method '{name}' (one of {PROBE_METHODS})")
         self.name, self.probe_maps, self.triangulation = name, probe_maps, triangulation
+        self.inputs_label = inputs_label
+
+    @property
+    def map_height(self) -> int:
+        return self.probe_maps.shape[1]
 
     @classmethod
     def from_files(cls, name: str, probes_dir: str | Path, triangulation: Triangulation) -> "ProbeBlend":
@@ -61,7 +69,7 @@ class ProbeBlend:
         """The same blend over random probe maps of another size: for timing only."""
         rng = np.random.default_rng(seed)
         maps = rng.uniform(0, 2, (len(self.probe_maps), height, 2 * height, 3)).astype(np.float32)
-        return ProbeBlend(self.name, maps, self.triangulation)
+        return ProbeBlend(self.name, maps, self.triangulation, "synthetic probes (timing only)")
 
 
 class CNNMethod:
@@ -87,6 +95,18 @@ class CNNMethod:
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
         if fast:
             self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()[:1]))
+
+    @property
+    def map_height(self) -> int:
+        return self.settings["height"]
+
+    @property
+    def variant(self) -> str:
+        return f"optimised ({str(self.dtype).removeprefix('torch.')})" if self.fast else "fp32"
+
+    @property
+    def inputs_label(self) -> str:
+        return "trained" if self.saved["state_dict"] is not None else "untrained twin (timing only)"
 
     @classmethod
     def load(cls, model_path: str | Path, device: str = "cpu", fast: bool = False) -> "CNNMethod":

@@ -75,16 +75,13 @@ def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure:
     """Timing rows of every method at the trained map size and, with twins, at `full_height`."""
     rows = []
     for name, method in methods.items():
-        variant = f"optimised ({str(method.dtype).removeprefix('torch.')})" if getattr(method, "fast", False) \
-            else ("fp32" if hasattr(method, "model") else "numpy fp32")
-        height = method.settings["height"] if hasattr(method, "settings") else method.probe_maps.shape[1]
-        sizes = [(height, method, repeats, "trained" if hasattr(method, "model") else "captured probes")]
-        if full_height != height:
-            sizes.append((full_height, method.resized(full_height), full_repeats,
-                          "untrained twin (timing only)" if hasattr(method, "model") else "synthetic probes (timing only)"))
-        for size, timed, count, inputs in sizes:
-            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": variant,
-                         "map_size": f"{2 * size}x{size}", **time_method(timed, positions, count, exposure),
+        sizes = [(method.map_height, method, repeats, method.inputs_label)]
+        if full_height != method.map_height:
+            twin = method.resized(full_height)
+            sizes.append((full_height, twin, full_repeats, twin.inputs_label))
+        for height, timed, count, inputs in sizes:
+            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": method.variant,
+                         "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
                          "repeats": count, "batch_size": 1, "device": "cpu", "threads": torch.get_num_threads(),
                          "weights": inputs})
     return rows
