@@ -47,6 +47,14 @@ def test_exr_roundtrip_keeps_attributes(tmp_path):
     assert not list(tmp_path.glob(".*tmp"))  # written through a temporary name
 
 
+def test_non_contiguous_arrays_are_written_in_pixel_order(tmp_path):
+    channels_first = np.random.default_rng(1).uniform(0, 1, (3, 16, 32)).astype(np.float32)
+    view = channels_first.transpose(1, 2, 0)  # what a network's (3, h, w) output becomes
+    assert not view.flags["C_CONTIGUOUS"]
+    write_exr(tmp_path / "v.exr", view, [0, 0, 0])
+    np.testing.assert_allclose(read_exr(tmp_path / "v.exr")[0], view, rtol=1e-3, atol=1e-4)
+
+
 def test_sun_radiance_is_clamped_not_inf(tmp_path):
     rgb = np.zeros((8, 16, 3), np.float32)
     rgb[2, 3] = 1e5

@@ -67,7 +67,8 @@ def write_exr(path: str | os.PathLike, rgb: np.ndarray, position) -> None:
         "envmap": OpenEXR.ENVMAP_LATLONG,
         "capturePosition": np.asarray(position, dtype=np.float32).reshape(3),
     }
-    half = np.clip(rgb, 0.0, HALF_MAX).astype(np.float16)
+    # OpenEXR reads the buffer as C-ordered rows whatever the strides: a transposed view must be copied
+    half = np.ascontiguousarray(np.clip(rgb, 0.0, HALF_MAX), dtype=np.float16)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
