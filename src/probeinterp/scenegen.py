@@ -53,12 +53,21 @@ def _primitive(mi, shape: str, base_xz, elevation: float, size, material: dict) 
     if shape == "cube":
         to_world = mi.ScalarTransform4f().translate([x, elevation + sy / 2, z]).scale([sx / 2, sy / 2, sz / 2])
         return {"type": "cube", "to_world": to_world, **material}
-    if shape == "cylinder":  # Mitsuba's cylinder runs along +z from 0 to 1 with radius 1
+    if shape == "cylinder":  # Mitsuba's cylinder runs along +z from 0 to 1 with radius 1, and must stay round
+        radius = (sx + sz) / 4
         to_world = (mi.ScalarTransform4f().translate([x, elevation, z]).rotate([1, 0, 0], -90)
-                    .scale([sx / 2, sz / 2, sy]))
+                    .scale([radius, radius, sy]))
         return {"type": "cylinder", "to_world": to_world, **material}
-    radius = (sx + sy + sz) / 6  # Mitsuba's sphere takes no non-uniform scale: the mean extent
+    radius = sy / 2  # placed_objects made the extents of a sphere equal
     return {"type": "sphere", "center": [x, elevation + radius, z], "radius": radius, **material}
+
+
+def _extents(shape: str, size: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The extents an object really has: spheres are round, with the mean of the drawn extents."""
+    if shape == "sphere":
+        d = sum(size) / 3
+        return d, d, d
+    return size
 
 
 @dataclass(frozen=True)
@@ -97,10 +106,12 @@ def placed_objects(scene: Scene) -> list[Placed]:
                     (x0, z0), (x1, z1) = group["region"]
                     center = rng.uniform([x0, z0], [x1, z1])
                 color = group["colors"][rng.integers(len(group["colors"]))]
-                parts = [Placed(group["shape"], center, elevation, size, color, group.get("emission"))]
+                parts = [Placed(group["shape"], center, elevation, _extents(group["shape"], size), color,
+                                group.get("emission"))]
                 if "crown" in group:
                     crown = tuple(float(rng.uniform(*group["crown"]["size"][axis])) for axis in "xyz")
                     crown_color = group["crown"]["colors"][rng.integers(len(group["crown"]["colors"]))]
+                    crown = _extents("sphere", crown)
                     parts.append(Placed("sphere", center, elevation + size[1] - 0.2 * crown[1], crown, crown_color, None))
                 if not any(p.blocks(keep_free, scene.height, group["clearance"]).any() for p in parts):
                     placed.extend(parts)
