@@ -116,22 +116,27 @@ def plot_predictions(panels: dict[str, dict[str, dict[str, np.ndarray]]], path: 
 
 def plot_tradeoff(frame: "pd.DataFrame", path: str | Path) -> None:
     """Time per prediction against held-out MSE and FLIP, per scene; the Pareto front (time, MSE) joined."""
+    from matplotlib.ticker import NullFormatter
+
     scenes = list(dict.fromkeys(frame["scene"]))
+    colours = {m: f"C{k}" for k, m in enumerate(dict.fromkeys(frame["method"]))}
     fig, axes = plt.subplots(2, len(scenes), figsize=(3.6 * len(scenes), 6.4), squeeze=False)
     for c, scene in enumerate(scenes):
         group = frame[frame["scene"] == scene].sort_values("total_ms")
         for r, metric in enumerate(("heldout_mse", "heldout_flip")):
             ax = axes[r, c]
             for _, row in group.iterrows():
-                ax.scatter(row["total_ms"], row[metric], s=40, marker="o" if row["pareto"] else "x")
+                ax.scatter(row["total_ms"], row[metric], s=40, color=colours[row["method"]],
+                           marker="o" if row["pareto"] else "x")
                 ax.annotate(row["method"], (row["total_ms"], row[metric]), fontsize=7, xytext=(3, 3),
                             textcoords="offset points")
-            front = group[group["pareto"]]
             if r == 0:
-                ax.plot(front["total_ms"], front[metric], "k--", lw=0.8, label="Pareto front")
+                front = group[group["pareto"]]
+                ax.plot(front["total_ms"], front[metric], "k--", lw=0.8, label="Pareto front (o)")
                 ax.set_title(scene, fontsize=10)
                 ax.legend(fontsize=7)
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())
             ax.set_xlabel("time per prediction [ms]")
             ax.set_ylabel(metric.replace("heldout_", "held-out ").upper())
             ax.grid(alpha=0.3)
