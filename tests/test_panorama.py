@@ -44,7 +44,7 @@ def test_exr_roundtrip_keeps_attributes(tmp_path):
     with OpenEXR.File(str(tmp_path / "p.exr")) as exr:
         assert exr.header()["envmap"] == OpenEXR.ENVMAP_LATLONG
         assert exr.channels()["RGB"].pixels.dtype == np.float16
-    assert not list(tmp_path.glob(".*tmp"))  # written through a temporary name
+    assert not list(tmp_path.glob(".*tmp*"))  # written through a temporary name, then renamed
 
 
 def test_non_contiguous_arrays_are_written_in_pixel_order(tmp_path):

@@ -8,7 +8,6 @@ indices and their inverse-distance weights.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .config import Scene
+from .atomic import atomic_path
 from .panorama import HALF_MAX, read_exr, to_ldr
 from .triangulation import Triangulation
 
@@ -95,16 +95,14 @@ def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path]
     located = [triangulation.idw(p[[0, 2]]) for p in positions]
     normalisation = Normalisation.for_scene(scene)
     out_path = Path(out_path)
-    out_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out_path.with_name(f".{out_path.stem}.tmp.npz")
-    np.savez(tmp, targets=targets, positions=positions, coords=normalisation(positions),
-             triangles=np.array([t for t, _ in located], dtype=np.int64),
-             weights=np.array([w for _, w in located], dtype=np.float32),
-             probe_maps=probe_maps, probe_ids=np.array(triangulation.ids),
-             probe_positions=triangulation.positions, probe_triangles=triangulation.triangles,
-             names=np.array([p.stem for p in grid_paths]), encoding=np.array(encoding),
-             exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())))
-    os.replace(tmp, out_path)
+    with atomic_path(out_path) as tmp:
+        np.savez(tmp, targets=targets, positions=positions, coords=normalisation(positions),
+                 triangles=np.array([t for t, _ in located], dtype=np.int64),
+                 weights=np.array([w for _, w in located], dtype=np.float32),
+                 probe_maps=probe_maps, probe_ids=np.array(triangulation.ids),
+                 probe_positions=triangulation.positions, probe_triangles=triangulation.triangles,
+                 names=np.array([p.stem for p in grid_paths]), encoding=np.array(encoding),
+                 exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())))
     return {"samples": len(targets), "probes": len(probe_maps), "shape": targets.shape[1:],
             "bytes": out_path.stat().st_size}
 

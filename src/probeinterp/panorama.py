@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import OpenEXR
 
+from .atomic import atomic_path
+
 HALF_MAX = float(np.finfo(np.float16).max)
 
 
@@ -69,14 +71,8 @@ def write_exr(path: str | os.PathLike, rgb: np.ndarray, position) -> None:
     }
     # OpenEXR reads the buffer as C-ordered rows whatever the strides: a transposed view must be copied
     half = np.ascontiguousarray(np.clip(rgb, 0.0, HALF_MAX), dtype=np.float16)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with OpenEXR.File(header, {"RGB": half}) as exr:
-            exr.write(str(tmp))
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with atomic_path(path) as tmp, OpenEXR.File(header, {"RGB": half}) as exr:
+        exr.write(str(tmp))
 
 
 def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray | None]:

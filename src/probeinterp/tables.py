@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pandas as pd
+
+from .atomic import atomic_path, write_text
 
 
 def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[str] | None = None,
@@ -13,14 +14,12 @@ def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[
     """Write `frame` as CSV and, beside it, a markdown table pivoted to the paper's layout
     (`index` as rows, `columns` as columns); without a pivot the markdown lists the rows as they are."""
     csv_path = Path(csv_path)
-    csv_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = csv_path.with_name(f".{csv_path.name}.tmp")
-    frame.to_csv(tmp, index=False)
-    os.replace(tmp, csv_path)
+    with atomic_path(csv_path) as tmp:
+        frame.to_csv(tmp, index=False)
     layout = frame if columns is None else frame.pivot_table(index=index, columns=columns, values=values,
                                                              aggfunc="first", sort=False)
     markdown = layout.to_markdown(index=columns is not None, floatfmt=".4g")
-    csv_path.with_suffix(".md").write_text(f"<!-- generated from {csv_path.name} -->\n{markdown}\n")
+    write_text(csv_path.with_suffix(".md"), f"<!-- generated from {csv_path.name} -->\n{markdown}\n")
 
 
 def read_summaries(paths: list[str | Path]) -> pd.DataFrame:

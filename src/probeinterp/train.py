@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import logging
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from .atomic import atomic_path, write_text
 from .dataset import TrainingSet
 from .models import build_model, parameter_count
 
@@ -70,9 +70,8 @@ def loss_scale(encoding: str) -> float:
 
 
 def _atomic_save(obj, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int,
@@ -162,10 +161,10 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                   "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps)},
                  out_path)
     if history_path is not None:
-        Path(history_path).write_text("epoch,loss,elapsed_s\n" + "".join(
+        write_text(history_path, "epoch,loss,elapsed_s\n" + "".join(
             f"{h['epoch']},{h['loss']:.6g},{h['elapsed_s']:.4f}\n" for h in history))
     if summary_path is not None:
-        Path(summary_path).write_text(json.dumps(summary, indent=1))
+        write_text(summary_path, json.dumps(summary, indent=1))
     checkpoint_path.unlink(missing_ok=True)
     log.info("trained %s", summary)
     return summary

@@ -7,12 +7,13 @@ that triangle, so both stay finite, non-negative and sum to 1.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial import Delaunay
+
+from .atomic import write_text
 
 EPSILON = 1e-9  # the paper's epsilon in w'_i = 1 / (||p_i - x|| + eps)
 
@@ -45,10 +46,7 @@ class Triangulation:
                 "triangles": self.triangles.tolist()}
 
     def to_json(self, path: str | Path) -> None:
-        path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1))
-        os.replace(tmp, path)
+        write_text(path, json.dumps(self.to_dict(), indent=1))
 
     @classmethod
     def from_json(cls, path: str | Path) -> "Triangulation":
