@@ -14,4 +14,13 @@ training:
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
 evaluation: {bootstrap_samples: 2000, lpips_net: alex}
-speed: {repeats: 1000, full_size_height: 256, full_size_repeats: 20, loop_frames: 48, frame_size: 128}
+speed:
+  repeats: 1000
+  full_size_height: 256
+  full_size_repeats: 20
+  loop_frames: 48
+  frame_size: 128
+  variants:                # CNN sizes and map sizes for the trade-off (same epochs as the main models)
+    - {scene: building, model: cnn1, width: 16, height: 64}
+    - {scene: building, model: cnn1, width: 48, height: 64}
+    - {scene: building, model: cnn1, width: 32, height: 32}

@@ -118,3 +118,13 @@ def test_geometry_does_not_depend_on_the_config(make_scene, mini_config):
     one = placed_objects(make_scene(spec))
     two = placed_objects(make_scene(spec, config=dict(mini_config, grid_subsample=2)))
     assert len(one) > 0 and [o.center.tolist() for o in one] == [o.center.tolist() for o in two]
+
+
+def test_speed_variants_are_checked():
+    config = read_yaml(REPO / "config" / "mini.yaml")
+    config["speed"]["variants"] = [{"scene": "nowhere", "model": "cnn1", "width": 8, "height": 32}]
+    with pytest.raises(ConfigError, match=r"speed.variants.0.scene: 'nowhere'"):
+        validate_config(config)
+    config["speed"]["variants"] = [{"scene": "building", "model": "cnn1", "width": 8, "height": 64}]
+    with pytest.raises(ConfigError, match=r"speed.variants.0.height: 64 does not divide"):
+        validate_config(config)

@@ -123,3 +123,23 @@ def test_normalisation_keeps_precision(extent, offset):
     a = norm(np.array([[offset, 0, offset], [offset + step, 0, offset]]))
     assert np.isclose(a[1, 0] - a[0, 0], 2e-4, rtol=1e-2)
     assert np.abs(norm(np.array([[offset + extent / 2, 0, offset - extent / 2]]))).max() == pytest.approx(1)
+
+
+def test_box_downsample_averages_blocks():
+    from probeinterp.dataset import box_downsample
+
+    maps = np.arange(2 * 3 * 4 * 8, dtype=np.float32).reshape(2, 3, 4, 8)
+    small = box_downsample(maps, 2)
+    assert small.shape == (2, 3, 2, 4)
+    assert small[0, 0, 0, 0] == pytest.approx(maps[0, 0, :2, :2].mean())
+    assert box_downsample(maps.astype(np.uint8), 2).dtype == np.uint8
+    with pytest.raises(ValueError, match="integer fraction"):
+        box_downsample(maps, 3)
+
+
+def test_a_smaller_map_variant_trains(dataset, tmp_path):
+    from probeinterp.methods import CNNMethod
+
+    train("cnn1", dataset, tmp_path / "v.pt", width=8, fc_out=32, batch_size=5, epochs=2, lr=1e-3, height=32,
+          progress=False)
+    assert CNNMethod.load(tmp_path / "v.pt").predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)

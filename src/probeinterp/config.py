@@ -67,6 +67,12 @@ def validate_config(config: dict, source: str = "config") -> dict:
     height, width = config["render"]["height"], config["render"]["width"]
     if width != 2 * height:
         raise ConfigError(f"{source}: render.width ({width}) must be twice render.height ({height})")
+    for k, variant in enumerate(config["speed"]["variants"]):
+        if variant["scene"] not in config["scenes"]:
+            raise ConfigError(f"{source}: speed.variants.{k}.scene: '{variant['scene']}' is not in scenes")
+        if height % variant["height"]:
+            raise ConfigError(f"{source}: speed.variants.{k}.height: {variant['height']} does not divide "
+                              f"render.height {height}")
     return config
 
 

@@ -8,7 +8,7 @@ indices and their inverse-distance weights.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +107,16 @@ def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path]
             "bytes": out_path.stat().st_size}
 
 
+def box_downsample(maps: np.ndarray, height: int) -> np.ndarray:
+    """(n, 3, h, 2h) maps averaged over square blocks to (n, 3, height, 2 height); h must be a multiple."""
+    n, c, h, w = maps.shape
+    factor = h // height
+    if factor < 1 or factor * height != h:
+        raise ValueError(f"cannot box-filter maps of height {h} to height {height}: not an integer fraction")
+    mean = maps.reshape(n, c, height, factor, w // factor, factor).astype(np.float32).mean(axis=(3, 5))
+    return np.round(mean).astype(maps.dtype) if maps.dtype == np.uint8 else mean.astype(maps.dtype)
+
+
 @dataclass
 class TrainingSet:
     targets: np.ndarray
@@ -118,6 +128,13 @@ class TrainingSet:
     encoding: str
     exposure: float
     normalisation: Normalisation
+
+    def at_height(self, height: int) -> "TrainingSet":
+        """The same set with targets and probe maps box-filtered to a smaller map size."""
+        if height == self.targets.shape[2]:
+            return self
+        return replace(self, targets=box_downsample(self.targets, height),
+                       probe_maps=box_downsample(self.probe_maps, height))
 
     @classmethod
     def load(cls, path: str | Path) -> "TrainingSet":

@@ -68,3 +68,26 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
                          "mean": mean, "ci95_low": low, "ci95_high": high,
                          "status": lpips_status if metric == "lpips" else "ok"})
     return pd.DataFrame(rows)
+
+
+def evaluate_variant(scene: Scene, method, heldout_dir: str | Path, path_positions: np.ndarray, repeats: int) -> dict:
+    """One model variant (another width or map size) on the held-out points: mean MSE and FLIP against
+    the captured ground truth (a smaller map is enlarged by pixel repetition first, as an unfiltered
+    lookup would show it) and its time per prediction."""
+    from .speed import time_method
+
+    scores = []
+    for name, position in sorted(scene.positions("heldout").items()):
+        truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
+        prediction = method.predict(position)
+        factor = truth.shape[0] // prediction.shape[0]
+        prediction = prediction.repeat(factor, axis=0).repeat(factor, axis=1)
+        scores.append(score(truth, prediction, scene.exposure, None))
+    frame = pd.DataFrame(scores)
+    settings = method.settings
+    return {"scene": scene.name, "method": f"{method.name} (w{settings['width']}, {2 * settings['height']}x"
+            f"{settings['height']})", "model": method.name, "width": settings["width"],
+            "map_size": f"{2 * settings['height']}x{settings['height']}", "points": len(frame),
+            "heldout_mse": float(frame["mse"].mean()) if len(frame) else float("nan"),
+            "heldout_flip": float(frame["flip"].mean()) if len(frame) else float("nan"),
+            **time_method(method, path_positions, repeats, scene.exposure)}

@@ -44,15 +44,19 @@ def pareto_front(frame: pd.DataFrame, cost: str, error: str) -> pd.Series:
     return pd.Series([not d for d in dominated], index=frame.index)
 
 
-def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame) -> pd.DataFrame:
+def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per scene and method: time per prediction (fp32 and optimised, at the trained map size) against
-    held-out accuracy, with the Pareto front on (fp32 time, MSE) marked per scene."""
+    held-out accuracy, plus any CNN variants (other widths and map sizes), with the Pareto front on
+    (fp32 time, MSE) marked per scene."""
     trained = timing[~timing["weights"].str.contains("timing only")]
     fp32 = trained[~trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
     optimised = trained[trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
     accuracy = heldout.pivot_table(index=["scene", "method"], columns="metric", values="mean")
     frame = pd.DataFrame({"total_ms": fp32, "optimised_total_ms": optimised}).join(accuracy[["mse", "flip"]])
     frame = frame.reset_index().rename(columns={"mse": "heldout_mse", "flip": "heldout_flip"})
+    if variants is not None and len(variants):
+        frame = pd.concat([frame, variants[["scene", "method", "total_ms", "heldout_mse", "heldout_flip"]]],
+                          ignore_index=True)
     frame["pareto"] = False
     for _, group in frame.groupby("scene"):
         frame.loc[group.index, "pareto"] = pareto_front(group, "total_ms", "heldout_mse")

@@ -76,7 +76,8 @@ def _atomic_save(obj, path: Path) -> None:
 
 def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int,
           batch_size: int, epochs: int, lr: float, seed: int = 0, device: str = "auto", threads: int | None = None,
-          checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "", history_path: str | Path | None = None,
+          checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "",
+          height: int | None = None, history_path: str | Path | None = None,
           summary_path: str | Path | None = None, progress: bool = True) -> dict:
     """Train one model on one scene's packed dataset; write weights + metadata to `out_path`.
 
@@ -95,6 +96,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     torch.manual_seed(seed)
     dev = select_device(device)
     data = TrainingSet.load(dataset_path)
+    if height is not None:  # a smaller map size than captured (speed-accuracy sweeps)
+        data = data.at_height(height)
     height = data.targets.shape[2]
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
                 "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1],

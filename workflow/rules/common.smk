@@ -22,6 +22,8 @@ wildcard_constraints:
     capture_set="probes|points|heldout|grid-[0-9]+",
     model="cnn1|cnn2",
     method="cnn1|cnn2|idw|nearest|barycentric",
+    width="[0-9]+",
+    height="[0-9]+",
 
 
 def get_scene(wildcards):
@@ -48,6 +50,18 @@ def get_model_settings(wildcards):
     settings = dict(config["training"][wildcards.model])
     settings.update(get_scene(wildcards).spec.get("models", {}).get(wildcards.model, {}))
     return settings
+
+
+def get_variant_settings(wildcards):
+    """A variant's training settings: its model's, with the variant's width."""
+    return dict(config["training"][wildcards.model], width=int(wildcards.width))
+
+
+def get_variant_tables():
+    return [
+        f"results/{v['scene']}/tables/variants/{v['model']}_w{v['width']}_h{v['height']}.csv"
+        for v in config["speed"]["variants"]
+    ]
 
 
 def get_method_inputs(wildcards):

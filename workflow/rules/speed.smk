@@ -30,6 +30,7 @@ rule tradeoff:
     input:
         timing="results/tables/timing.csv",
         heldout="results/tables/heldout.csv",
+        variants=get_variant_tables(),
     output:
         table=report("results/tables/tradeoff.csv", caption="../report/tradeoff.rst", category="Speed"),
         figure=report("results/figures/tradeoff.png", caption="../report/tradeoff.rst", category="Speed"),
@@ -55,3 +56,45 @@ rule figure_smoothness:
         CONDA_ENV
     script:
         "../scripts/figure_smoothness.py"
+
+
+rule train_variant:
+    """A CNN of another width or map size, for the speed-accuracy trade-off (same training otherwise)."""
+    input:
+        dataset="results/{scene}/dataset.npz",
+    output:
+        model="results/{scene}/models/variants/{model}_w{width}_h{height}.pt",
+        history="results/{scene}/models/variants/{model}_w{width}_h{height}_loss.csv",
+        summary="results/{scene}/models/variants/{model}_w{width}_h{height}_summary.json",
+    params:
+        settings=get_variant_settings,
+        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in ("cnn1", "cnn2")},
+    threads: 2
+    log:
+        "results/logs/train/{scene}/variants/{model}_w{width}_h{height}.log",
+    benchmark:
+        "results/benchmarks/train/{scene}/variants/{model}_w{width}_h{height}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/train.py"
+
+
+rule evaluate_variant:
+    """A variant's held-out accuracy and time per prediction."""
+    input:
+        model="results/{scene}/models/variants/{model}_w{width}_h{height}.pt",
+        heldout="results/{scene}/heldout",
+        scene=get_scene_file,
+    output:
+        "results/{scene}/tables/variants/{model}_w{width}_h{height}.csv",
+    params:
+        repeats=config["speed"]["repeats"],
+        frames=config["speed"]["loop_frames"],
+    threads: 2
+    log:
+        "results/logs/evaluate/{scene}/variants/{model}_w{width}_h{height}.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_variant.py"

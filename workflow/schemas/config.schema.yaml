@@ -71,6 +71,19 @@ properties:
       full_size_repeats: {type: integer, minimum: 1, default: 100}
       loop_frames: {type: integer, minimum: 3, default: 90, description: frames of the mirror-sphere render loop}
       frame_size: {type: integer, minimum: 16, default: 128}
+      variants:
+        type: array
+        default: []
+        description: extra CNN sizes and map sizes for the speed-accuracy trade-off
+        items:
+          type: object
+          additionalProperties: false
+          required: [scene, model, width, height]
+          properties:
+            scene: {type: string}
+            model: {enum: [cnn1, cnn2]}
+            width: {type: integer, minimum: 4}
+            height: {type: integer, minimum: 32, multipleOf: 32}
   evaluation:
     type: object
     additionalProperties: false

@@ -5,6 +5,8 @@ from probeinterp.logs import logged
 from probeinterp.tables import tradeoff_table, write_table
 
 with logged(snakemake.log[0]):
-    frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout))
+    variants = [pd.read_csv(path) for path in snakemake.input.variants]
+    frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout),
+                           pd.concat(variants, ignore_index=True) if variants else None)
     write_table(frame, snakemake.output.table)
     plot_tradeoff(frame, snakemake.output.figure)
