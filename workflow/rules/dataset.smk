@@ -5,7 +5,7 @@ rule pack_dataset:
         probes="results/{scene}/probes",
         triangulation="results/{scene}/triangulation.json",
     output:
-        temp("results/{scene}/dataset.npz"),
+        "results/{scene}/dataset.npz",  # kept: small, and the variants of the trade-off train from it too
     params:
         encoding=config["training"]["encoding"],
     log:

@@ -12,7 +12,7 @@ rule speed_scene:
                      category="Speed", labels={"scene": "{scene}"}),
     params:
         methods=METHODS,
-        speed=config["speed"],
+        speed={key: value for key, value in config["speed"].items() if key != "variants"},
         render=config["render"],
     threads: 2  # the whole machine: timings are taken with nothing else running
     log:
