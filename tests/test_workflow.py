@@ -85,7 +85,8 @@ def test_mini_dag_builds(workdir):
     again = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run")
     assert "Nothing to be done" in again.stdout + again.stderr
     # editing one scene file rebuilds that scene's chain and the combined outputs, nothing of the others
-    (workdir / "scenes" / "corridor.yaml").touch()
+    scene_file = workdir / "scenes" / "corridor.yaml"
+    scene_file.write_text(scene_file.read_text().replace("exposure: 0.5", "exposure: 0.25"))
     plan = run(workdir, "-c2", "all", "--configfile", "config/mini.yaml", "--dry-run").stdout
     assert "scene=corridor" in plan and "scene=building" not in plan
     assert "rule train:" in plan and "rule combine_table:" in plan
