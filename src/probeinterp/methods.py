@@ -94,7 +94,8 @@ class CNNMethod:
         self.triangulation = Triangulation.from_dict(saved["triangulation"])
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
         if fast:
-            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()[:1]))
+            # the bf16 check runs at every probe position, a spread of real inputs
+            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()))
 
     @property
     def map_height(self) -> int:
