@@ -51,6 +51,7 @@ def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
         assert diff.mean() <= 1.0 and diff.max() <= 16  # speed.BF16_TOLERANCE, or fp32 kept
         twin = method.resized(64)
         assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+        assert fast.resized(64).dtype == fast.dtype  # a timing twin inherits the bf16 decision
 
 
 def test_bf16_is_refused_when_it_disagrees(monkeypatch):
@@ -77,7 +78,7 @@ def test_folding_batch_norm_keeps_the_output():
     x = torch.rand(3, 2)
     with torch.inference_mode():
         reference = model(x)
-        fused, _ = optimise_for_inference(model, (x,), allow_bf16=False)
+        fused, _ = optimise_for_inference(model, None, bf16=False)
         torch.testing.assert_close(fused(x), reference, rtol=1e-4, atol=1e-5)
 
 

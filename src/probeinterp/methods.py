@@ -75,9 +75,9 @@ class ProbeBlend:
 class CNNMethod:
     """A trained CNN1 or CNN2, loaded from its .pt file with everything needed to predict."""
 
-    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False):
+    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False, bf16: bool | None = None):
         """`saved`: the contents of a model file. `fast`: the inference-optimised network (batch norm
-        folded, channels_last, bf16 where its maps agree with fp32; see speed.py)."""
+        folded, channels_last, bf16 where its maps agree with fp32, or as `bf16` forces; see speed.py)."""
         self.saved, self.fast = saved, fast
         settings = saved["settings"]
         self.name = settings["model"]
@@ -95,7 +95,7 @@ class CNNMethod:
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
         if fast:
             # the bf16 check runs at every probe position, a spread of real inputs
-            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()))
+            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()), bf16)
 
     @property
     def map_height(self) -> int:
@@ -123,7 +123,7 @@ class CNNMethod:
         torch.manual_seed(seed)
         maps = torch.randint(0, 256, (len(self.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
         saved = dict(self.saved, state_dict=None, settings=dict(self.settings, height=height), probe_maps=maps)
-        return CNNMethod(saved, str(self.device), self.fast)
+        return CNNMethod(saved, str(self.device), self.fast, bf16=self.dtype == torch.bfloat16)
 
     def prepare(self, positions) -> tuple[torch.Tensor, ...]:
         """The network's input tensors for a position (3,) or a batch of positions (n, 3)."""

@@ -32,21 +32,24 @@ def reduced_precision_error(model: torch.nn.Module, inputs: tuple[torch.Tensor, 
     return float(diff.mean()), float(diff.max())
 
 
-def optimise_for_inference(model: torch.nn.Module, example_inputs: tuple[torch.Tensor, ...],
-                           allow_bf16: bool = True) -> tuple[torch.nn.Module, torch.dtype]:
-    """The model ready for fast inference and the dtype its inputs must have."""
+def optimise_for_inference(model: torch.nn.Module, example_inputs: tuple[torch.Tensor, ...] | None,
+                           bf16: bool | None = None) -> tuple[torch.nn.Module, torch.dtype]:
+    """The model ready for fast inference and the dtype its inputs must have.
+
+    `bf16`: None checks bf16 against fp32 on `example_inputs` and keeps it only within BF16_TOLERANCE;
+    True / False force the choice (a timing twin inherits the decision made for its trained model).
+    """
     model = model.eval()
     if any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules()):
         model = fuse(model)  # folds each BatchNorm into the convolution before it
     model = model.to(memory_format=torch.channels_last)
-    if not allow_bf16:
-        return model, torch.float32
-    mean, worst = reduced_precision_error(model, example_inputs, torch.bfloat16)
-    if mean <= BF16_TOLERANCE[0] and worst <= BF16_TOLERANCE[1]:
-        return model.to(torch.bfloat16), torch.bfloat16
-    log.info("bf16 refused: differs from fp32 by %.2f mean / %.1f max LDR levels (tolerance %s)", mean, worst,
-             BF16_TOLERANCE)
-    return model, torch.float32
+    if bf16 is None:
+        mean, worst = reduced_precision_error(model, example_inputs, torch.bfloat16)
+        bf16 = mean <= BF16_TOLERANCE[0] and worst <= BF16_TOLERANCE[1]
+        if not bf16:
+            log.info("bf16 refused: differs from fp32 by %.2f mean / %.1f max LDR levels (tolerance %s)", mean,
+                     worst, BF16_TOLERANCE)
+    return (model.to(torch.bfloat16), torch.bfloat16) if bf16 else (model, torch.float32)
 
 
 def time_method(method, positions: np.ndarray, repeats: int, exposure: float) -> dict:
@@ -80,7 +83,7 @@ def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure:
             twin = method.resized(full_height)
             sizes.append((full_height, twin, full_repeats, twin.inputs_label))
         for height, timed, count, inputs in sizes:
-            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": method.variant,
+            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": timed.variant,
                          "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
                          "repeats": count, "batch_size": 1, "device": "cpu", "threads": torch.get_num_threads(),
                          "weights": inputs})
