@@ -20,7 +20,6 @@ from .panorama import read_exr, write_exr
 from .scenegen import load_mitsuba_scene
 
 log = logging.getLogger(__name__)
-CAPTURE_SETS = ("probes", "points", "grid", "heldout")
 
 
 class PanoramaRenderer:
