@@ -163,3 +163,12 @@ def test_timing_rows_label_full_size_twins(blends):
                        full_repeats=2)
     assert [(r["map_size"], r["weights"], r["repeats"]) for r in rows] == [
         ("16x8", "captured probes", 3), ("64x32", "synthetic probes (timing only)", 2)]
+
+
+def test_inference_benchmark_times_all_three_backends(dataset, tmp_path):
+    from probeinterp.bench import inference_times
+
+    train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=5, epochs=1, lr=1e-3, progress=False)
+    times = inference_times(str(tmp_path / "m.pt"), 32, repeats=2)
+    assert "torch fp32 eager" in times and "onnxruntime fp32" in times and len(times) == 3
+    assert all(ms > 0 for ms in times.values())

@@ -77,3 +77,56 @@ def main(argv: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def inference_times(model_path: str, height: int, repeats: int) -> dict[str, float]:
+    """ms per CNN forward pass at `height` for a trained model's architecture: torch fp32 eager, torch
+    optimised (batch norm folded, channels_last, bf16 if the trained model passes its check) and ONNX
+    Runtime fp32 (the model exported with torch.onnx)."""
+    import tempfile
+
+    import numpy as np
+    import onnxruntime
+
+    from .methods import CNNMethod
+
+    def per_call(run) -> float:
+        for _ in range(3):
+            run()
+        start = time.perf_counter()
+        for _ in range(repeats):
+            run()
+        return (time.perf_counter() - start) / repeats * 1e3
+
+    plain = CNNMethod.load(model_path).resized(height)
+    fast = CNNMethod.load(model_path, fast=True).resized(height)
+    inputs, fast_inputs = plain.prepare(np.zeros(3)), fast.prepare(np.zeros(3))
+    times = {}
+    with torch.inference_mode():
+        times["torch fp32 eager"] = per_call(lambda: plain.model(*inputs))
+        times[f"torch optimised ({str(fast.dtype).removeprefix('torch.')})"] = per_call(lambda: fast.model(*fast_inputs))
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/model.onnx"
+        names = [f"input{k}" for k in range(len(inputs))]
+        torch.onnx.export(plain.model, inputs, path, input_names=names, dynamo=False)
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = torch.get_num_threads()
+        session = onnxruntime.InferenceSession(path, options, providers=["CPUExecutionProvider"])
+        feed = {name: x.numpy() for name, x in zip(names, inputs)}
+        times["onnxruntime fp32"] = per_call(lambda: session.run(None, feed))
+    return times
+
+
+def inference_main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="CNN inference: torch eager vs optimised vs ONNX Runtime")
+    parser.add_argument("models", nargs="+", help="trained model files (results/<scene>/models/<cnn>.pt)")
+    parser.add_argument("--height", type=int, default=256)
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    for path in args.models:
+        times = inference_times(path, args.height, args.repeats)
+        base = times["torch fp32 eager"]
+        print(f"{path} at {2 * args.height}x{args.height}, {args.threads} threads: " +
+              ", ".join(f"{name} {ms:.1f} ms (x{base / ms:.2f})" for name, ms in times.items()))

@@ -2,6 +2,7 @@
 
     probeinterp predict results/building --method cnn1 --at -128 6 128 --out map.exr
     probeinterp bench-train --height 64 --width 32
+    probeinterp bench-infer results/*/models/cnn1.pt --height 256
 """
 from __future__ import annotations
 
@@ -45,6 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     b = commands.add_parser("bench-train", help="training samples/s under each speed option", add_help=False)
     b.set_defaults(run=lambda a: bench.main(a.rest) or 0)
     b.add_argument("rest", nargs=argparse.REMAINDER)
+    i = commands.add_parser("bench-infer", help="CNN inference: torch eager, optimised, ONNX Runtime", add_help=False)
+    i.set_defaults(run=lambda a: bench.inference_main(a.rest) or 0)
+    i.add_argument("rest", nargs=argparse.REMAINDER)
     args = parser.parse_args(argv)
     return args.run(args)
 
