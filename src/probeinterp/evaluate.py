@@ -21,7 +21,12 @@ def predict_points(method, scene: Scene, out_dir: str | Path) -> None:
 
 
 def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpips_metric) -> dict:
-    """All metrics of one prediction against its ground truth, on the shared LDR conversion."""
+    """All metrics of one prediction against its ground truth, on the shared LDR conversion. A smaller
+    prediction (a variant trained at a lower map size) is enlarged by pixel repetition first, as an
+    unfiltered lookup would show it."""
+    factor = reference_hdr.shape[0] // test_hdr.shape[0]
+    if factor > 1:
+        test_hdr = test_hdr.repeat(factor, axis=0).repeat(factor, axis=1)
     reference, test = to_ldr(reference_hdr, exposure), to_ldr(test_hdr, exposure)
     _, flip_mean = flip_map(reference, test)
     return {"mse": mse(reference, test), "flip": flip_mean,
@@ -48,17 +53,22 @@ def metric_table(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
     return frame[columns + (["lpips_status"] if metric == "lpips" else [])]
 
 
-def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int) -> pd.DataFrame:
-    """Mean and 95 % bootstrap interval of each metric over the held-out points, per method."""
-    lpips_metric, lpips_status = lpips_or_reason()
-    per_point = []
+def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric) -> pd.DataFrame:
+    """Every metric of every method at each held-out point: one row per (method, point)."""
+    rows = []
     positions = scene.positions("heldout")
     for name in tqdm(sorted(positions), desc=f"{scene.name}/heldout", unit="point"):
         truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
         for method_name, method in methods.items():
-            per_point.append({"method": method_name, "point": name,
-                              **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
-    frame = pd.DataFrame(per_point, columns=["method", "point", "mse", "flip", "lpips"])
+            rows.append({"method": method_name, "point": name,
+                         **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
+    return pd.DataFrame(rows, columns=["method", "point", "mse", "flip", "lpips"])
+
+
+def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int) -> pd.DataFrame:
+    """Mean and 95 % bootstrap interval of each metric over the held-out points, per method."""
+    lpips_metric, lpips_status = lpips_or_reason()
+    frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
     rows = []
     for method_name in methods:
         subset = frame[frame["method"] == method_name]
@@ -71,23 +81,15 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
 
 
 def evaluate_variant(scene: Scene, method, heldout_dir: str | Path, path_positions: np.ndarray, repeats: int) -> dict:
-    """One model variant (another width or map size) on the held-out points: mean MSE and FLIP against
-    the captured ground truth (a smaller map is enlarged by pixel repetition first, as an unfiltered
-    lookup would show it) and its time per prediction."""
+    """One model variant (another width or map size): mean MSE and FLIP on the held-out points against
+    the captured ground truth, and its time per prediction."""
     from .speed import time_method
 
-    scores = []
-    for name, position in sorted(scene.positions("heldout").items()):
-        truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
-        prediction = method.predict(position)
-        factor = truth.shape[0] // prediction.shape[0]
-        prediction = prediction.repeat(factor, axis=0).repeat(factor, axis=1)
-        scores.append(score(truth, prediction, scene.exposure, None))
-    frame = pd.DataFrame(scores)
+    frame = heldout_scores(scene, {method.name: method}, heldout_dir, None)
     settings = method.settings
-    return {"scene": scene.name, "method": f"{method.name} (w{settings['width']}, {2 * settings['height']}x"
-            f"{settings['height']})", "model": method.name, "width": settings["width"],
-            "map_size": f"{2 * settings['height']}x{settings['height']}", "points": len(frame),
+    map_size = f"{2 * settings['height']}x{settings['height']}"
+    return {"scene": scene.name, "method": f"{method.name} (w{settings['width']}, {map_size})", "model": method.name,
+            "width": settings["width"], "map_size": map_size, "points": len(frame),
             "heldout_mse": float(frame["mse"].mean()) if len(frame) else float("nan"),
             "heldout_flip": float(frame["flip"].mean()) if len(frame) else float("nan"),
             **time_method(method, path_positions, repeats, scene.exposure)}

@@ -72,19 +72,18 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float) ->
     return {"total_ms": 1e3 * total / repeats, "predict_ms": 1e3 * predict / repeats}
 
 
-
 def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure: float, repeats: int,
                 full_height: int, full_repeats: int) -> list[dict]:
     """Timing rows of every method at the trained map size and, with twins, at `full_height`."""
     rows = []
     for name, method in methods.items():
-        sizes = [(method.map_height, method, repeats, method.inputs_label)]
+        timings = [(method, repeats)]
         if full_height != method.map_height:
-            twin = method.resized(full_height)
-            sizes.append((full_height, twin, full_repeats, twin.inputs_label))
-        for height, timed, count, inputs in sizes:
+            timings.append((method.resized(full_height), full_repeats))
+        for timed, count in timings:
+            height = timed.map_height
             rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": timed.variant,
                          "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
                          "repeats": count, "batch_size": 1, "device": "cpu", "threads": torch.get_num_threads(),
-                         "weights": inputs})
+                         "weights": timed.inputs_label})
     return rows
