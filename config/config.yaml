@@ -13,7 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
-evaluation: {bootstrap_samples: 2000, lpips_net: alex}
+evaluation: {bootstrap_samples: 2000}
 speed:
   repeats: 1000
   full_size_height: 256

@@ -14,7 +14,7 @@ training:
   mixed_precision: true
   cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
   cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
-evaluation: {bootstrap_samples: 10000, lpips_net: alex}
+evaluation: {bootstrap_samples: 10000}
 speed:
   {repeats: 1000, full_size_height: 256, full_size_repeats: 1000, loop_frames: 300, frame_size: 256,
    variants: [{scene: building, model: cnn1, width: 24, height: 256}, {scene: building, model: cnn1, width: 48, height: 128}]}

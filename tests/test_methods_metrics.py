@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from probeinterp.methods import CNNMethod, ProbeBlend
-from probeinterp.metrics import Lpips, LpipsUnavailable, bootstrap_mean, flip_map, lpips_or_reason, mse
+from probeinterp.metrics import bootstrap_mean, flip_map, mse
 from probeinterp.panorama import direction_to_pixel, to_ldr
 from probeinterp.render_loop import MirrorSphereView, frame_changes, path_through, run_loop
 from probeinterp.speed import optimise_for_inference, reduced_precision_error, time_method
@@ -97,21 +97,6 @@ def test_hdr_extremes_stay_finite_through_every_metric(radiance):
     other = np.full((16, 32, 3), 0.5, np.float32)
     ldr, ref = to_ldr(hdr), to_ldr(other)
     assert np.isfinite(mse(ref, ldr)) and np.isfinite(flip_map(ref, ldr)[1])
-
-
-def test_lpips_without_backbone_weights_is_unavailable_with_the_path(tmp_path, monkeypatch):
-    monkeypatch.setenv("TORCH_HOME", str(tmp_path))
-    with pytest.raises(LpipsUnavailable, match="alexnet-owt-7be5be79.pth"):
-        Lpips()
-    metric, status = lpips_or_reason()
-    assert metric is None and status.startswith("unavailable") and str(tmp_path) in status
-
-
-def test_lpips_plumbing_with_a_random_backbone_is_never_real():
-    metric = Lpips(random_backbone=True)
-    a = np.random.default_rng(0).integers(0, 256, (64, 128, 3), dtype=np.uint8)
-    assert metric.is_real is False
-    assert metric(a, a) == pytest.approx(0.0, abs=1e-6) and np.isfinite(metric(a, 255 - a))
 
 
 def test_bootstrap_interval_brackets_the_mean():

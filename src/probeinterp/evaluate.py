@@ -8,7 +8,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from .config import POINT_NAMES, Scene
-from .metrics import bootstrap_mean, flip_map, lpips_or_reason, mse
+from .metrics import Lpips, bootstrap_mean, flip_map, mse
 from .panorama import read_exr, to_ldr, write_exr
 
 TRAINING_POINTS = ("A", "B")  # A and B are training-grid points; C and D are not
@@ -20,7 +20,7 @@ def predict_points(method, scene: Scene, out_dir: str | Path) -> None:
         write_exr(Path(out_dir) / f"{name}.exr", method.predict(position), position)
 
 
-def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpips_metric) -> dict:
+def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpips_metric: Lpips) -> dict:
     """All metrics of one prediction against its ground truth, on the shared LDR conversion. A smaller
     prediction (a variant trained at a lower map size) is enlarged by pixel repetition first, as an
     unfiltered lookup would show it."""
@@ -30,12 +30,12 @@ def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpip
     reference, test = to_ldr(reference_hdr, exposure), to_ldr(test_hdr, exposure)
     _, flip_mean = flip_map(reference, test)
     return {"mse": mse(reference, test), "flip": flip_mean,
-            "lpips": lpips_metric(reference, test) if lpips_metric is not None else float("nan")}
+            "lpips": lpips_metric(reference, test)}
 
 
 def evaluate_points(scene: Scene, truth_dir: str | Path, prediction_dirs: dict[str, str | Path]) -> pd.DataFrame:
-    """One row per (point, method) with every metric; `lpips_status` says whether LPIPS is real."""
-    lpips_metric, lpips_status = lpips_or_reason()
+    """One row per (point, method) with every metric; `lpips_backbone` names LPIPS's AlexNet weights."""
+    lpips_metric = Lpips()
     rows = []
     for point in POINT_NAMES:
         truth, _ = read_exr(Path(truth_dir) / f"{point}.exr")
@@ -43,17 +43,17 @@ def evaluate_points(scene: Scene, truth_dir: str | Path, prediction_dirs: dict[s
             prediction, _ = read_exr(Path(folder) / f"{point}.exr")
             rows.append({"scene": scene.name, "point": point, "in_training_set": point in TRAINING_POINTS,
                          "method": method, **score(truth, prediction, scene.exposure, lpips_metric),
-                         "lpips_status": lpips_status})
+                         "lpips_backbone": lpips_metric.backbone})
     return pd.DataFrame(rows)
 
 
 def metric_table(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """The tidy table of one metric (LPIPS keeps its status column, stated in every row)."""
+    """The tidy table of one metric (LPIPS keeps its backbone column, stated in every row)."""
     columns = ["scene", "point", "in_training_set", "method", metric]
-    return frame[columns + (["lpips_status"] if metric == "lpips" else [])]
+    return frame[columns + (["lpips_backbone"] if metric == "lpips" else [])]
 
 
-def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric) -> pd.DataFrame:
+def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric: Lpips) -> pd.DataFrame:
     """Every metric of every method at each held-out point: one row per (method, point)."""
     rows = []
     positions = scene.positions("heldout")
@@ -67,7 +67,7 @@ def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_m
 
 def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int) -> pd.DataFrame:
     """Mean and 95 % bootstrap interval of each metric over the held-out points, per method."""
-    lpips_metric, lpips_status = lpips_or_reason()
+    lpips_metric = Lpips()
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
     rows = []
     for method_name in methods:
@@ -76,20 +76,20 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
             mean, low, high = bootstrap_mean(subset[metric].to_numpy(), bootstrap_samples)
             rows.append({"scene": scene.name, "method": method_name, "metric": metric, "points": len(subset),
                          "mean": mean, "ci95_low": low, "ci95_high": high,
-                         "status": lpips_status if metric == "lpips" else "ok"})
+                         "lpips_backbone": lpips_metric.backbone if metric == "lpips" else ""})
     return pd.DataFrame(rows)
 
 
 def evaluate_variant(scene: Scene, method, heldout_dir: str | Path, path_positions: np.ndarray, repeats: int) -> dict:
-    """One model variant (another width or map size): mean MSE and FLIP on the held-out points against
-    the captured ground truth, and its time per prediction."""
+    """One model variant (another width or map size): mean MSE, FLIP and LPIPS on the held-out points
+    against the captured ground truth, and its time per prediction."""
     from .speed import time_method
 
-    frame = heldout_scores(scene, {method.name: method}, heldout_dir, None)
+    frame = heldout_scores(scene, {method.name: method}, heldout_dir, Lpips())
     settings = method.settings
     map_size = f"{2 * settings['height']}x{settings['height']}"
     return {"scene": scene.name, "method": f"{method.name} (w{settings['width']}, {map_size})", "model": method.name,
             "width": settings["width"], "map_size": map_size, "points": len(frame),
-            "heldout_mse": float(frame["mse"].mean()) if len(frame) else float("nan"),
-            "heldout_flip": float(frame["flip"].mean()) if len(frame) else float("nan"),
+            **{f"heldout_{metric}": float(frame[metric].mean()) if len(frame) else float("nan")
+               for metric in ("mse", "flip", "lpips")},
             **time_method(method, path_positions, repeats, scene.exposure)}

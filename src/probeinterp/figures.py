@@ -115,15 +115,16 @@ def plot_predictions(panels: dict[str, dict[str, dict[str, np.ndarray]]], path: 
 
 
 def plot_tradeoff(frame: "pd.DataFrame", path: str | Path) -> None:
-    """Time per prediction against held-out MSE and FLIP, per scene; the Pareto front (time, MSE) joined."""
+    """Time per prediction against held-out MSE, FLIP and LPIPS, per scene; the Pareto front (time, MSE) joined."""
     from matplotlib.ticker import NullFormatter
 
     scenes = list(dict.fromkeys(frame["scene"]))
     colours = {m: f"C{k}" for k, m in enumerate(dict.fromkeys(frame["method"]))}
-    fig, axes = plt.subplots(2, len(scenes), figsize=(3.6 * len(scenes), 6.4), squeeze=False)
+    metrics = ("heldout_mse", "heldout_flip", "heldout_lpips")
+    fig, axes = plt.subplots(len(metrics), len(scenes), figsize=(3.6 * len(scenes), 3.2 * len(metrics)), squeeze=False)
     for c, scene in enumerate(scenes):
         group = frame[frame["scene"] == scene].sort_values("total_ms")
-        for r, metric in enumerate(("heldout_mse", "heldout_flip")):
+        for r, metric in enumerate(metrics):
             ax = axes[r, c]
             for _, row in group.iterrows():
                 ax.scatter(row["total_ms"], row[metric], s=40, color=colours[row["method"]],

@@ -8,6 +8,8 @@ import pandas as pd
 
 from .atomic import atomic_path, write_text
 
+ACCURACY = ("mse", "flip", "lpips")  # the accuracy metrics, in table order
+
 
 def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[str] | None = None,
                 columns: str | None = None, values: str | None = None) -> None:
@@ -52,10 +54,10 @@ def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.Dat
     fp32 = trained[~trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
     optimised = trained[trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
     accuracy = heldout.pivot_table(index=["scene", "method"], columns="metric", values="mean")
-    frame = pd.DataFrame({"total_ms": fp32, "optimised_total_ms": optimised}).join(accuracy[["mse", "flip"]])
-    frame = frame.reset_index().rename(columns={"mse": "heldout_mse", "flip": "heldout_flip"})
+    frame = pd.DataFrame({"total_ms": fp32, "optimised_total_ms": optimised}).join(accuracy[list(ACCURACY)])
+    frame = frame.reset_index().rename(columns={metric: f"heldout_{metric}" for metric in ACCURACY})
     if variants is not None and len(variants):
-        frame = pd.concat([frame, variants[["scene", "method", "total_ms", "heldout_mse", "heldout_flip"]]],
+        frame = pd.concat([frame, variants[["scene", "method", "total_ms", *(f"heldout_{m}" for m in ACCURACY)]]],
                           ignore_index=True)
     frame["pareto"] = False
     for _, group in frame.groupby("scene"):

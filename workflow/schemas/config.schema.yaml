@@ -90,4 +90,3 @@ properties:
     default: {}
     properties:
       bootstrap_samples: {type: integer, minimum: 100, default: 2000}
-      lpips_net: {enum: [alex], default: alex}
