@@ -2,6 +2,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from torch.fx.experimental.optimization import fuse
 
 from probeinterp.methods import CNNMethod, ProbeBlend
 from probeinterp.metrics import bootstrap_mean, flip_map, mse
@@ -54,17 +55,40 @@ def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
         assert fast.resized(64).dtype == fast.dtype  # a timing twin inherits the bf16 decision
 
 
-def test_bf16_is_refused_when_it_disagrees(monkeypatch):
+def _ldr(output: torch.Tensor) -> np.ndarray:
+    return (output.float().clamp(0, 1) * 255).round().to(torch.uint8).numpy()
+
+
+def test_a_refused_bf16_check_leaves_the_fp32_weights_bit_identical(monkeypatch):
     import probeinterp.speed as speed
     from probeinterp.models import build_model
 
+    torch.manual_seed(0)
     model = build_model("cnn1", 32, 8, 64).eval()
-    example = (torch.rand(1, 2),)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    example = (torch.rand(4, 2),)
     monkeypatch.setattr(speed, "BF16_TOLERANCE", (0.0, 0.0))
-    _, dtype = optimise_for_inference(model, example)
+    kept, dtype = optimise_for_inference(model, (example, _ldr))
     assert dtype == torch.float32
-    mean, worst = reduced_precision_error(build_model("cnn1", 32, 8, 64).eval(), example, torch.bfloat16)
-    assert np.isfinite(mean) and worst >= mean
+    for key, value in model.state_dict().items():
+        assert torch.equal(value, before[key]), key
+    folded = fuse(model).to(memory_format=torch.channels_last).state_dict()
+    for key, value in kept.state_dict().items():
+        assert torch.equal(value, folded[key]), key  # not rounded to bf16 by the trial
+    # the kept (folded) model computes what the original does, to fp32 rounding, not bf16's
+    with torch.inference_mode():
+        torch.testing.assert_close(kept(*example), model(*example), rtol=1e-5, atol=1e-6)
+
+
+def test_bf16_error_is_measured_on_ldr_images():
+    from probeinterp.models import build_model
+
+    torch.manual_seed(1)
+    model = build_model("cnn1", 32, 8, 64).eval()
+    example = (torch.rand(3, 2),)
+    mean, worst = reduced_precision_error(model, example, _ldr, torch.bfloat16)
+    assert 0 < mean <= worst <= 255  # bf16 moves some pixels of an untrained network by whole levels
+    assert worst == int(worst)  # differences of LDR images, not of raw outputs
 
 
 def test_folding_batch_norm_keeps_the_output():
@@ -78,7 +102,7 @@ def test_folding_batch_norm_keeps_the_output():
     x = torch.rand(3, 2)
     with torch.inference_mode():
         reference = model(x)
-        fused, _ = optimise_for_inference(model, None, bf16=False)
+        fused, _ = optimise_for_inference(model, bf16=False)
         torch.testing.assert_close(fused(x), reference, rtol=1e-4, atol=1e-5)
 
 

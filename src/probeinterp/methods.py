@@ -94,8 +94,8 @@ class CNNMethod:
         self.triangulation = Triangulation.from_dict(saved["triangulation"])
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
         if fast:
-            # the bf16 check runs at every probe position, a spread of real inputs
-            self.model, self.dtype = optimise_for_inference(self.model, self.prepare(self.probe_positions()), bf16)
+            check = (self.prepare(self.check_positions()), self.to_images)
+            self.model, self.dtype = optimise_for_inference(self.model, check, bf16)
 
     @property
     def map_height(self) -> int:
@@ -113,8 +113,11 @@ class CNNMethod:
     def load(cls, model_path: str | Path, device: str = "cpu", fast: bool = False) -> "CNNMethod":
         return cls(torch.load(model_path, map_location=device, weights_only=False), device, fast)
 
-    def probe_positions(self) -> np.ndarray:
+    def check_positions(self) -> np.ndarray:
+        """Where reduced precision is checked: every probe (one-hot IDW weights) and every triangle's
+        centroid (three probes blended), a spread of real inputs over the whole probe hull."""
         xz = self.triangulation.positions
+        xz = np.concatenate([xz, xz[self.triangulation.triangles].mean(axis=1)])
         return np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
 
     def resized(self, height: int, seed: int = 0) -> "CNNMethod":
@@ -139,11 +142,17 @@ class CNNMethod:
     def run(self, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
         return self.model(*inputs)
 
-    def to_image(self, output: torch.Tensor, exposure: float | None = None) -> np.ndarray:
-        """The first map of a network output as an LDR image (for LDR training, the output is one)."""
+    def to_images(self, output: torch.Tensor) -> np.ndarray:
+        """Every map of a network output (n, 3, h, w) as an LDR image (n, h, w, 3). For LDR training the
+        output is already sRGB-encoded, so only clamping and rounding remain."""
         if self.encoding == "ldr":
-            return (output[0].float().clamp(0, 1) * 255).round().to(torch.uint8).permute(1, 2, 0).cpu().numpy()
-        return to_ldr(decode(output[0].float().cpu().numpy(), self.exposure, self.encoding), self.exposure)
+            return (output.float().clamp(0, 1) * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()
+        return np.stack([to_ldr(decode(unit, self.exposure, self.encoding), self.exposure)
+                         for unit in output.float().cpu().numpy()])
+
+    def to_image(self, output: torch.Tensor, exposure: float | None = None) -> np.ndarray:
+        """The first map of a network output as an LDR image (`exposure` is the model's own)."""
+        return self.to_images(output[:1])[0]
 
     def predict(self, position) -> np.ndarray:
         unit = self.run(self.prepare(position))[0].float().cpu().numpy()

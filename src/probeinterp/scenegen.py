@@ -163,11 +163,15 @@ def scene_dict(mi, scene: Scene, max_depth: int) -> dict:
 
 
 def load_mitsuba_scene(mi, scene: Scene, max_depth: int):
-    """A loaded Mitsuba scene; XML errors name the file."""
+    """A loaded Mitsuba scene; XML errors name the file.
+
+    optimize=False: Mitsuba's mesh merging groups meshes by BSDF/emitter pointers in an unordered map, so
+    the order of area emitters followed heap addresses and changed between processes; emitter sampling
+    then drew other lights from the same random numbers (corridor's maps differed by up to 0.1 HDR)."""
     xml = scene.spec["geometry"].get("mitsuba_xml")
     if xml is None:
-        return mi.load_dict(scene_dict(mi, scene, max_depth))
+        return mi.load_dict(scene_dict(mi, scene, max_depth), optimize=False)
     try:
-        return mi.load_file(xml)  # an exported scene brings its own integrator
+        return mi.load_file(xml, optimize=False)  # an exported scene brings its own integrator
     except Exception as err:  # Mitsuba reports XML errors as RuntimeError with a parser trace
         raise ConfigError(f"{scene.path}: geometry.mitsuba_xml: cannot load {xml}: {err}") from err

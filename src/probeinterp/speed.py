@@ -5,8 +5,10 @@ memory, and bf16 only where its maps agree with fp32 within BF16_TOLERANCE (othe
 """
 from __future__ import annotations
 
+import copy
 import logging
 import time
+from typing import Callable
 
 import numpy as np
 import torch
@@ -17,38 +19,36 @@ log = logging.getLogger(__name__)
 BF16_TOLERANCE = (1.0, 16.0)
 
 
-def _ldr_levels(output: torch.Tensor) -> torch.Tensor:
-    return output.float().clamp(0, 1) * 255
-
-
 def reduced_precision_error(model: torch.nn.Module, inputs: tuple[torch.Tensor, ...],
-                            dtype: torch.dtype) -> tuple[float, float]:
-    """(mean, max) absolute difference in LDR levels between fp32 and `dtype` inference on `inputs`."""
+                            to_images: Callable[[torch.Tensor], np.ndarray], dtype: torch.dtype) -> tuple[float, float]:
+    """(mean, max) absolute difference in LDR levels between the images of fp32 and of `dtype` inference
+    on `inputs`, both through `to_images` (the method's own conversion to LDR). `model` is not changed:
+    the trial runs on a copy."""
+    trial = copy.deepcopy(model).to(dtype)
     with torch.inference_mode():
-        reference = _ldr_levels(model(*inputs))
-        reduced = _ldr_levels(model.to(dtype)(*(x.to(dtype) for x in inputs)))
-    model.to(torch.float32)
-    diff = (reference - reduced).abs()
+        reference = to_images(model(*inputs)).astype(np.int16)
+        reduced = to_images(trial(*(x.to(dtype) for x in inputs))).astype(np.int16)
+    diff = np.abs(reference - reduced)
     return float(diff.mean()), float(diff.max())
 
 
-def optimise_for_inference(model: torch.nn.Module, example_inputs: tuple[torch.Tensor, ...] | None,
+def optimise_for_inference(model: torch.nn.Module, check: tuple[tuple[torch.Tensor, ...], Callable] | None = None,
                            bf16: bool | None = None) -> tuple[torch.nn.Module, torch.dtype]:
     """The model ready for fast inference and the dtype its inputs must have.
 
-    `bf16`: None checks bf16 against fp32 on `example_inputs` and keeps it only within BF16_TOLERANCE;
-    True / False force the choice (a timing twin inherits the decision made for its trained model).
+    `bf16`: None checks bf16 against fp32 on `check` = (inputs, to_images) and keeps it only within
+    BF16_TOLERANCE; True / False force the choice (a timing twin inherits the decision made for its trained
+    model). The fp32 model kept when bf16 is refused has exactly the weights it had (folded batch norm aside).
     """
     model = model.eval()
     if any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules()):
         model = fuse(model)  # folds each BatchNorm into the convolution before it
     model = model.to(memory_format=torch.channels_last)
     if bf16 is None:
-        mean, worst = reduced_precision_error(model, example_inputs, torch.bfloat16)
+        mean, worst = reduced_precision_error(model, *check, torch.bfloat16)
         bf16 = mean <= BF16_TOLERANCE[0] and worst <= BF16_TOLERANCE[1]
-        if not bf16:
-            log.info("bf16 refused: differs from fp32 by %.2f mean / %.1f max LDR levels (tolerance %s)", mean,
-                     worst, BF16_TOLERANCE)
+        log.info("bf16 %s: its LDR maps differ from fp32 by %.2f mean / %.1f max levels (tolerance %s)",
+                 "accepted" if bf16 else "refused", mean, worst, BF16_TOLERANCE)
     return (model.to(torch.bfloat16), torch.bfloat16) if bf16 else (model, torch.float32)
 
 

@@ -59,16 +59,11 @@ class Triangulation:
         return cls(ids, positions, np.asarray(data["triangles"], dtype=np.int64))
 
     def locate(self, xz) -> tuple[np.ndarray, np.ndarray]:
-        """(probe indices (3,), barycentric weights (3,)) of the triangle containing xz, or the closest one."""
-        xz = np.asarray(xz, dtype=np.float64)
-        best = None
-        for tri in self.triangles:
-            bary, dist = _closest_barycentric(self.positions[tri], xz)
-            if best is None or dist < best[2] - 1e-12 * (1 + abs(best[2])):
-                best = (tri, bary, dist)
-            if dist == 0.0:
-                break
-        return best[0], best[1]
+        """(probe indices (3,), barycentric weights (3,)) of the triangle containing xz, or the closest one
+        (the first in order among equally close ones). All triangles are tested at once."""
+        bary, dist = closest_barycentric(self.positions[self.triangles], np.asarray(xz, dtype=np.float64))
+        best = int(np.flatnonzero(dist <= dist.min() * (1 + 1e-12))[0])
+        return self.triangles[best], bary[best]
 
     def idw(self, xz) -> tuple[np.ndarray, np.ndarray]:
         """(probe indices, the paper's inverse-distance weights) for the triangle around xz."""
@@ -90,29 +85,33 @@ def idw_weights(vertices: np.ndarray, xz) -> np.ndarray:
     return scaled / scaled.sum()
 
 
-def _closest_barycentric(vertices: np.ndarray, xz: np.ndarray) -> tuple[np.ndarray, float]:
-    """Barycentric coordinates of the point of triangle `vertices` closest to xz, and the distance to it."""
-    a, b, c = vertices
-    origin = vertices.mean(axis=0)  # work relative to the triangle, for precision with large coordinates
-    a, b, c, p = a - origin, b - origin, c - origin, xz - origin
-    m = np.array([[b[0] - a[0], c[0] - a[0]], [b[1] - a[1], c[1] - a[1]]])
-    det = np.linalg.det(m)
-    scale = max(np.abs(m).max(), 1e-300) ** 2
-    if abs(det) > 1e-12 * scale:
-        u, v = np.linalg.solve(m, p - a)
-        bary = np.array([1 - u - v, u, v])
-        if bary.min() >= -1e-12:
-            bary = np.clip(bary, 0, None)
-            return bary / bary.sum(), 0.0
-    # outside (or a degenerate triangle): the closest point lies on one of the edges
-    best = None
+def closest_barycentric(triangles: np.ndarray, xz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each triangle (m, 3, 2): the barycentric coordinates (m, 3) of its point closest to xz, and the
+    distance (m,) to it (0 inside, to 1e-12 of the triangle's size)."""
+    origin = triangles.mean(axis=1, keepdims=True)  # relative to each triangle: precision with large coordinates
+    a, b, c = np.moveaxis(triangles - origin, 1, 0)
+    p = xz - origin[:, 0]
+    e1, e2, rel = b - a, c - a, p - a
+    det = e1[:, 0] * e2[:, 1] - e2[:, 0] * e1[:, 1]
+    scale = np.maximum(np.abs(np.concatenate([e1, e2], axis=1)).max(axis=1), 1e-300) ** 2
+    solvable = np.abs(det) > 1e-12 * scale
+    safe = np.where(solvable, det, 1.0)
+    u = (rel[:, 0] * e2[:, 1] - e2[:, 0] * rel[:, 1]) / safe
+    v = (e1[:, 0] * rel[:, 1] - rel[:, 0] * e1[:, 1]) / safe
+    inside_bary = np.stack([1 - u - v, u, v], axis=1)
+    inside = solvable & (inside_bary.min(axis=1) >= -1e-12)
+    inside_bary = np.clip(inside_bary, 0, None)
+    inside_bary /= np.where(inside, inside_bary.sum(axis=1), 1.0)[:, None]
+    # outside (or a degenerate triangle): the closest point lies on one of the three edges
+    vertices = np.stack([a, b, c], axis=1)
+    bary = np.zeros((len(triangles), 3))
+    dist = np.full(len(triangles), np.inf)
     for i, j in ((0, 1), (1, 2), (2, 0)):
-        p0, p1 = (a, b, c)[i], (a, b, c)[j]
-        edge = p1 - p0
-        t = float(np.clip(np.dot(p - p0, edge) / max(np.dot(edge, edge), 1e-300), 0.0, 1.0))
-        dist = float(np.linalg.norm(p - (p0 + t * edge)))
-        if best is None or dist < best[1]:
-            bary = np.zeros(3)
-            bary[i], bary[j] = 1 - t, t
-            best = (bary, dist)
-    return best
+        p0, edge = vertices[:, i], vertices[:, j] - vertices[:, i]
+        t = np.clip(np.einsum("nk,nk->n", p - p0, edge) / np.maximum(np.einsum("nk,nk->n", edge, edge), 1e-300), 0, 1)
+        edge_dist = np.linalg.norm(p - (p0 + t[:, None] * edge), axis=1)
+        closer = edge_dist < dist
+        dist = np.where(closer, edge_dist, dist)
+        bary[closer] = 0.0
+        bary[closer, i], bary[closer, j] = 1 - t[closer], t[closer]
+    return np.where(inside[:, None], inside_bary, bary), np.where(inside, 0.0, dist)
