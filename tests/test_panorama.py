@@ -84,12 +84,75 @@ def test_nan_pixels_are_refused_with_the_file_name(tmp_path):
         write_exr(tmp_path / "out.exr", rgb.astype(np.float32), [0, 0, 0])
 
 
-@settings(max_examples=100, deadline=None)
-@given(st.floats(0, 1e5, allow_nan=False), st.floats(-10, 10))
-def test_ldr_is_finite_and_in_range(value, exposure):
-    ldr = to_ldr(np.full((2, 4, 3), value, np.float32), exposure)
-    assert ldr.dtype == np.uint8
-    assert 0 <= ldr.min() <= ldr.max() <= 255
+TIE_BAND = 1e-4  # of one 8-bit level
+
+
+def reference_ldr(linear, exposure: float) -> np.ndarray:
+    """round(255 * clip(srgb(x * 2^e), 0, 1)) in float64, from the sRGB definition (IEC 61966-2-1)."""
+    x = np.asarray(linear, dtype=np.float64) * 2.0**exposure
+    encoded = np.empty_like(x)
+    low = x <= 0.0031308
+    encoded[low] = 12.92 * x[low]
+    encoded[~low] = 1.055 * x[~low] ** (1 / 2.4) - 0.055
+    return np.round(255 * np.clip(encoded, 0.0, 1.0)), 255 * np.clip(encoded, 0.0, 1.0)
+
+
+def assert_matches_reference(values, exposure):
+    expected, unrounded = reference_ldr(values, exposure)
+    got = to_ldr(values, exposure).astype(np.float64)
+    # to_ldr may compute in float32: that may move a value by one level only where the float64 value lies
+    # within float32 rounding of a .5 tie (measured at most 2.7e-5 of a level; 1e-4 allowed), nowhere else
+    tie = np.abs(unrounded - np.floor(unrounded) - 0.5) < TIE_BAND
+    bad = (got != expected) & ~(tie & (np.abs(got - expected) <= 1))
+    assert not bad.any(), (np.asarray(values)[bad][:5], exposure, got[bad][:5], expected[bad][:5])
+
+
+radiance = st.floats(0, 1e5, allow_nan=False)
+exposure_value = st.floats(-10, 10, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(radiance, min_size=1, max_size=32), exposure_value)
+def test_ldr_equals_the_srgb_reference_formula(values, exposure):
+    assert_matches_reference(np.array(values, dtype=np.float64), exposure)
+    as_float32 = np.array(values, dtype=np.float32)  # what a panorama holds
+    assert_matches_reference(as_float32, exposure)
+
+
+def test_ldr_equals_the_reference_over_every_code_and_exposure():
+    values = np.concatenate([[0.0], np.geomspace(1e-9, 1e5, 20001)])
+    for exposure in np.linspace(-10, 10, 81):
+        assert_matches_reference(values, float(exposure))
+    assert set(np.unique(to_ldr(values))) == set(range(256))  # the sweep reaches every 8-bit code
+
+
+@settings(max_examples=300, deadline=None)
+@given(radiance, radiance, exposure_value, exposure_value)
+def test_ldr_is_monotone_in_radiance_and_in_exposure(a, b, e1, e2):
+    (a, b), (e1, e2) = sorted((a, b)), sorted((e1, e2))
+    assert to_ldr(np.array([a]), e1)[0] <= to_ldr(np.array([b]), e1)[0]
+    assert to_ldr(np.array([a]), e1)[0] <= to_ldr(np.array([a]), e2)[0]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(radiance, min_size=2, max_size=64), exposure_value)
+def test_ldr_of_sorted_radiance_is_sorted(values, exposure):
+    ldr = to_ldr(np.sort(np.array(values)), exposure).astype(int)
+    assert (np.diff(ldr) >= 0).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(radiance, exposure_value)
+def test_ldr_maps_black_to_0_and_exposed_radiance_of_1_or_more_to_255(value, exposure):
+    assert to_ldr(np.zeros(1), exposure)[0] == 0
+    if value * 2.0**exposure >= 1.0:
+        assert to_ldr(np.array([value]), exposure)[0] == 255
+
+
+@pytest.mark.parametrize("exposure", range(-10, 11))
+def test_ldr_saturates_exactly_at_exposed_radiance_1(exposure):
+    assert to_ldr(np.array([2.0**-exposure]), exposure)[0] == 255  # exactly 1 after exposure
+    assert to_ldr(np.array([0.99 * 2.0**-exposure]), exposure)[0] < 255  # srgb(0.99) * 255 = 253.9
 
 
 def test_ldr_known_values():

@@ -74,3 +74,79 @@ def test_sliver_triangle_stays_finite():
         _, w = tri.idw(query)
         assert np.isfinite(bary).all() and np.isfinite(w).all()
         assert bary.sum() == pytest.approx(1) and w.sum() == pytest.approx(1)
+
+
+# A convex quad with one Delaunay triangulation: the circumcircle of (Q0, Q1, Q2) is centred at (2, 1),
+# radius sqrt(5), and Q3 lies outside it, so the triangles are (Q0, Q1, Q2) and (Q1, Q2, Q3).
+QUAD = {"Q0": np.array([0.0, 0.0]), "Q1": np.array([4.0, 0.0]), "Q2": np.array([1.0, 3.0]),
+        "Q3": np.array([5.0, 4.0])}
+
+
+def weights_by_id(tri: Triangulation, indices, weights) -> dict[str, float]:
+    """{probe id: weight}, every probe of the triangulation present (0 where unused)."""
+    out = dict.fromkeys(tri.ids, 0.0)
+    for i, w in zip(indices, weights):
+        out[tri.ids[i]] += float(w)
+    return out
+
+
+def point(**weights) -> np.ndarray:
+    return sum(w * QUAD[name] for name, w in weights.items())
+
+
+@pytest.mark.parametrize("case, xz, expected", [
+    ("vertex Q1", QUAD["Q1"], {"Q1": 1.0}),
+    ("vertex Q3", QUAD["Q3"], {"Q3": 1.0}),
+    ("midpoint of outer edge Q0-Q2", point(Q0=0.5, Q2=0.5), {"Q0": 0.5, "Q2": 0.5}),
+    ("midpoint of shared edge Q1-Q2", point(Q1=0.5, Q2=0.5), {"Q1": 0.5, "Q2": 0.5}),
+    ("centroid of Q0 Q1 Q2", [5 / 3, 1.0], {"Q0": 1 / 3, "Q1": 1 / 3, "Q2": 1 / 3}),
+    ("centroid of Q1 Q2 Q3", [10 / 3, 7 / 3], {"Q1": 1 / 3, "Q2": 1 / 3, "Q3": 1 / 3}),
+    ("(0.2, 0.3, 0.5) in Q0 Q1 Q2", [1.7, 1.5], {"Q0": 0.2, "Q1": 0.3, "Q2": 0.5}),
+    ("(0.2, 0.3, 0.5) in Q1 Q2 Q3", [3.6, 2.9], {"Q1": 0.2, "Q2": 0.3, "Q3": 0.5}),
+])
+def test_locate_gives_hand_computed_barycentric_weights(case, xz, expected):
+    tri = Triangulation.build(QUAD)
+    assert sorted(map(sorted, tri.triangles.tolist())) == [[0, 1, 2], [1, 2, 3]]  # the quad's triangulation
+    indices, bary = tri.locate(np.asarray(xz, dtype=np.float64))
+    got = weights_by_id(tri, indices, bary)
+    assert got == pytest.approx(dict(dict.fromkeys(tri.ids, 0.0), **expected), abs=1e-9), case
+
+
+@pytest.mark.parametrize("case, xz, expected", [
+    # below the bottom edge Q0-Q1 (z = 0): the foot of the perpendicular
+    ("below the midpoint of Q0-Q1", [2.0, -1.0], {"Q0": 0.5, "Q1": 0.5}),
+    ("below (3, 0)", [3.0, -2.0], {"Q0": 0.25, "Q1": 0.75}),
+    # left of edge Q0-Q2: (-1.5, 2) projects to (0.45, 1.35) = 0.55 Q0 + 0.45 Q2
+    ("left of Q0-Q2", [-1.5, 2.0], {"Q0": 0.55, "Q2": 0.45}),
+    # beyond a corner the closest point is the corner itself
+    ("beyond corner Q0", [-1.0, -1.0], {"Q0": 1.0}),
+    ("beyond corner Q3", [6.0, 6.0], {"Q3": 1.0}),
+])
+def test_outside_the_hull_barycentric_weights_are_those_of_the_closest_point(case, xz, expected):
+    tri = Triangulation.build(QUAD)
+    indices, bary = tri.locate(np.array(xz))
+    got = weights_by_id(tri, indices, bary)
+    assert got == pytest.approx(dict(dict.fromkeys(tri.ids, 0.0), **expected), abs=1e-9), case
+    closest = sum(w * QUAD[name] for name, w in got.items())
+    hull_distance = min(np.linalg.norm(np.array(xz) - point(**{a: 1 - t, b: t}))
+                        for a, b in (("Q0", "Q1"), ("Q1", "Q3"), ("Q3", "Q2"), ("Q2", "Q0"))
+                        for t in np.linspace(0, 1, 2001))
+    assert np.linalg.norm(np.array(xz) - closest) == pytest.approx(hull_distance, abs=1e-2)
+
+
+# Probes whose Delaunay triangles are (A, B, C) and (A, B, D): D lies outside the circumcircle of
+# (A, B, C) (centre (5, 2.4375), radius 5.56; D is 6.44 from it), so the long edge A-B stays. A query just
+# above A-B lies in triangle (A, B, C), yet D below the edge is nearer to it than A, B or C.
+KITE = {"A": np.array([0.0, 0.0]), "B": np.array([10.0, 0.0]), "C": np.array([5.0, 8.0]),
+        "D": np.array([5.0, -4.0])}
+
+
+@pytest.mark.parametrize("xz", [[5.0, 0.5], [4.8, 0.5], [5.3, 0.2]])
+def test_nearest_is_the_nearest_of_all_probes_not_of_the_enclosing_triangle(xz):
+    tri = Triangulation.build(KITE)
+    d = tri.ids.index("D")
+    indices, bary = tri.locate(xz)
+    assert d not in indices and bary.min() > 0  # strictly inside a triangle that does not use D
+    distances = {i: float(np.linalg.norm(KITE[i] - xz)) for i in tri.ids}
+    assert min(distances, key=distances.get) == "D"
+    assert tri.nearest(xz) == d
