@@ -20,7 +20,4 @@ speed:
   full_size_repeats: 20
   loop_frames: 48
   frame_size: 128
-  variants:                # CNN sizes and map sizes for the trade-off (same epochs as the main models)
-    - {scene: building, model: cnn1, width: 16, height: 64}
-    - {scene: building, model: cnn1, width: 48, height: 64}
-    - {scene: building, model: cnn1, width: 32, height: 32}
+  variants: []             # the trade-off sweep of other CNN sizes: config/sweep.yaml

@@ -27,8 +27,12 @@ roi:
     - [[-45, 8], [100, 8], [100, -11], [-45, -11]]
     - [[23, -11], [40, -11], [40, -140], [23, -140]]
 probes:
-  grids:
-    - {min: [-40, 4], max: [95, -7], counts: [9, 2]}
-    - {min: [31.5, -25], max: [31.5, -135], counts: [1, 7]}
+  # On the L's outline, so the probes' hull holds the whole ROI: 8 along the street's north edge (z = 8),
+  # 7 along its south edge (z = -11, the side street's corners among them) and 5 pairs down both edges of
+  # the side street (x = 23 and 40) to its far end.
+  positions: [[-45, 8], [-24.3, 8], [-3.6, 8], [17.1, 8], [37.9, 8], [58.6, 8], [79.3, 8], [100, 8],
+              [-45, -11], [-22, -11], [0, -11], [23, -11], [40, -11], [70, -11], [100, -11],
+              [23, -36.8], [40, -36.8], [23, -62.6], [40, -62.6], [23, -88.4], [40, -88.4],
+              [23, -114.2], [40, -114.2], [23, -140], [40, -140]]
 grid: {origin: [-44.5, 7.5], spacing: [2, 2]}
 points: {A: [-4.5, -0.5], B: [35.5, -56.5], C: [62.3, 2.1], D: [27.4, -101.7]}

@@ -33,6 +33,7 @@ geometry:
       step: [0, -3.1]
       size: {x: [0.3, 0.3], y: [3.0, 3.0], z: [0.4, 0.4]}
       colors: [[0.35, 0.36, 0.38]]
+      clearance: 0.1              # the ROI edge (and its corner probes) is 0.2 m from the ribs' faces
     - shape: cube                 # ... and on the right wall
       placement: array
       count: 10
@@ -40,13 +41,14 @@ geometry:
       step: [0, -3.1]
       size: {x: [0.3, 0.3], y: [3.0, 3.0], z: [0.4, 0.4]}
       colors: [[0.35, 0.36, 0.38]]
+      clearance: 0.1
     - shape: cube                 # wall consoles and crates
       placement: scatter
       count: 12
       region: [[11.8, -28.8], [12.1, -2]]
       size: {x: [0.2, 0.4], y: [0.5, 1.4], z: [0.6, 1.2]}
       colors: [[0.2, 0.22, 0.25], [0.6, 0.6, 0.62], [0.7, 0.45, 0.1]]
-      clearance: 0
+      clearance: 0.05             # at least 5 cm from the probes on the ROI edge x = 11.7
 lighting:
   point_lights:                   # fill lights under the strips, so the light reaching the walls is sampled well
     - {position: [8.7, 2.5, -4.5], intensity: [2.5, 2.8, 3.1]}
@@ -57,8 +59,8 @@ render: {spp_scale: 4}
 roi:
   height: 1.2
   polygons: [[[5.7, -1.9], [11.7, -1.9], [11.7, -28.9], [5.7, -28.9]]]
-probes:
+probes:                           # 5 x 5 uniform, from ROI corner to ROI corner: the probes' hull is the ROI
   grids:
-    - {min: [6.2, -2.5], max: [11.2, -28.3], counts: [5, 5]}
+    - {min: [5.7, -1.9], max: [11.7, -28.9], counts: [5, 5]}
 grid: {origin: [6.13, -2.38], spacing: [0.857, 0.964]}
 points: {A: [9.558, -6.236], B: [6.13, -17.804], C: [8.0, -11.0], D: [10.6, -24.1]}

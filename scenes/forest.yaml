@@ -36,9 +36,9 @@ lighting:
 roi:
   height: 1.5
   polygons: [[[2, 25], [32, 25], [32, 50], [2, 50]]]
-probes:
+probes:                           # the outer 3 x 3 spans the ROI corner to corner: the probes' hull is the ROI
   grids:
-    - {min: [3, 26], max: [31, 49], counts: [3, 3]}
+    - {min: [2, 25], max: [32, 50], counts: [3, 3]}
     - {min: [5, 28], max: [29, 47], counts: [4, 6]}
 grid: {origin: [2.485, 25.485], spacing: [0.97, 0.97]}
 points: {A: [14.125, 37.125], B: [25.765, 44.885], C: [9.3, 31.7], D: [21.6, 41.2]}

@@ -29,6 +29,7 @@ geometry:
       step: [0, 2.0]
       size: {x: [0.5, 0.5], y: [1.8, 2.6], z: [1.2, 1.8]}
       colors: [[0.3, 0.18, 0.08], [0.6, 0.55, 0.5], [0.15, 0.3, 0.5]]
+      clearance: 0.4              # their fronts (x = -5.45) stay 0.45 m from the probes on the ROI edge x = -5
     - shape: cube                 # paintings on the opposite wall
       placement: array
       count: 8
@@ -64,8 +65,8 @@ render: {spp_scale: 4}            # indoor light bounces a lot: more samples for
 roi:
   height: 1.3
   polygons: [[[-5, 6], [7, 6], [7, 23], [-5, 23]]]
-probes:
+probes:                           # 3 x 7 from ROI corner to ROI corner: the probes' hull is the ROI
   grids:
-    - {min: [-4, 7], max: [6, 22], counts: [3, 7]}
+    - {min: [-5, 6], max: [7, 23], counts: [3, 7]}
 grid: {origin: [-4.55, 6.35], spacing: [0.9, 0.9]}
 points: {A: [-0.95, 13.55], B: [2.65, 20.75], C: [2.3, 10.4], D: [4.8, 16.4]}

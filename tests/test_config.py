@@ -15,6 +15,16 @@ def test_shipped_configs_and_scenes_validate():
             assert len(loaded.probes) >= 3 and len(loaded.grid) > 0
 
 
+def test_sweep_config_adds_variants_to_the_default():
+    from snakemake.utils import update_config
+
+    config = read_yaml(REPO / "config" / "config.yaml")
+    assert config["speed"]["variants"] == []  # the default run leaves the sweep out
+    update_config(config, read_yaml(REPO / "config" / "sweep.yaml"))  # as --configfile a b merges them
+    merged = validate_config(config)
+    assert len(merged["speed"]["variants"]) == 3 and merged["training"] == load_config(REPO / "config" / "config.yaml")["training"]
+
+
 def test_paper_config_has_paper_scale():
     config = load_config(REPO / "config" / "paper.yaml")
     assert (config["render"]["width"], config["render"]["height"]) == (512, 256)
@@ -128,3 +138,61 @@ def test_speed_variants_are_checked():
     config["speed"]["variants"] = [{"scene": "building", "model": "cnn1", "width": 8, "height": 64}]
     with pytest.raises(ConfigError, match=r"speed.variants.0.height: 64 does not divide"):
         validate_config(config)
+
+
+@pytest.mark.parametrize("subsample", [1, 2])
+def test_heldout_points_keep_their_distance_from_probes_and_training_grid(make_scene, mini_config, subsample):
+    from probeinterp.config import HELDOUT_MIN_SPACINGS
+
+    spec = base_scene_spec()
+    spec["points"]["B"] = [4.5, 6.5]  # on the grid at both subsamples
+    config = dict(mini_config, grid_subsample=subsample, heldout={"count": 200, "seed": 3})
+    scene = make_scene(spec, config=config)
+    held = np.array(list(scene.heldout.values()))
+    assert len(held) == 200 and scene.in_roi(held).all()
+    keep_away = np.array([*scene.probes.values(), *scene.grid.values()])
+    nearest = np.linalg.norm(held[:, None] - keep_away[None], axis=-1).min(axis=1)
+    assert scene.heldout_min_distance == pytest.approx(HELDOUT_MIN_SPACINGS * subsample * 1.0)
+    assert nearest.min() >= scene.heldout_min_distance
+    # the same sampling without the distance would have taken points nearer (200 uniform points in 1 m cells)
+    assert (nearest < 2 * scene.heldout_min_distance).any()
+
+
+def test_heldout_that_cannot_keep_its_distance_is_an_error(make_scene):
+    """Probes every 1/3 m: every ROI point is within 0.24 m of one, so none is 0.25 grid spacings away."""
+    spec = base_scene_spec()
+    spec["probes"] = {"grids": [{"min": [0, 0], "max": [10, 10], "counts": [31, 31]}]}
+    with pytest.raises(ConfigError, match=r"testscene.yaml: heldout: found only 0 of heldout.count = 4 random ROI "
+                                          r"points .* at least 0.25 \(0.25 x training-grid spacing 1 .*961 probes "
+                                          r"and 100 training-grid points, in 100 rounds of 16 candidates"):
+        make_scene(spec)
+
+
+def test_config_does_not_import_scenegen():
+    """No import cycle: config (and held-out sampling) needs only the placement module, not scenegen."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from probeinterp.config import load_config, load_scene; "
+            f"cfg = dict(load_config({str(REPO / 'config' / 'mini.yaml')!r}), scenes_dir={str(REPO / 'scenes')!r}); "
+            "s = load_scene('building', cfg); s.heldout; s.objects; "
+            "assert 'probeinterp.scenegen' not in sys.modules, 'config imported scenegen'")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    import probeinterp.config as config_module
+
+    assert "scenegen" not in open(config_module.__file__).read()
+
+
+def test_placement_is_the_same_through_scenegen_and_config(make_scene):
+    from probeinterp.scenegen import free_space, placed_objects
+
+    spec = base_scene_spec()
+    spec["geometry"]["objects"] = [{"shape": "cube", "placement": "scatter", "count": 30, "region": [[0, 0], [10, 10]],
+                                    "size": {"x": [0.2, 0.4], "y": [2, 3], "z": [0.2, 0.4]}, "clearance": 0.05}]
+    scene = make_scene(spec)
+    assert placed_objects(scene) is scene.objects and len(scene.objects) > 10
+    held = np.array(list(scene.heldout.values()))
+    assert free_space(scene, held).all()
+    inside = np.array([o.center for o in scene.objects])
+    assert not free_space(scene, inside).any()

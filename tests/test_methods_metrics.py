@@ -181,3 +181,51 @@ def test_inference_benchmark_times_all_three_backends(dataset, tmp_path):
     times = inference_times(str(tmp_path / "m.pt"), 32, repeats=2)
     assert "torch fp32 eager" in times and "onnxruntime fp32" in times and len(times) == 3
     assert all(ms > 0 for ms in times.values())
+
+
+class _NoisyRenderer:
+    """A fake renderer: a uniform image whose level grows 2 per metre along x, plus Gaussian noise
+    (sigma 5 levels) drawn from the seed, in linear units that to_ldr maps back to those levels."""
+
+    def render(self, position, seed=0):
+        level = 60 + 2 * position[0] + np.random.default_rng(seed).normal(0, 5, (16, 32, 3))
+        return ((np.clip(level, 0, 255) / 255 + 0.055) / 1.055) ** 2.4  # inverse sRGB
+
+
+def test_render_noise_is_taken_out_of_the_ground_truth_frame_change():
+    from probeinterp.render_loop import RealtimeProbe, denoised, noise_change
+
+    probe = RealtimeProbe(_NoisyRenderer())
+    path = np.stack([np.arange(12.0), np.zeros(12), np.zeros(12)], axis=1)
+    maps = [probe.to_image(probe.run(p), 0.0) for p in path]
+    raw = frame_changes(maps)
+    noise = noise_change(probe, path[::3], 0.0)
+    assert noise == pytest.approx(5 * np.sqrt(2), rel=0.05)  # two independent renders of one position
+    assert raw.mean() == pytest.approx(np.sqrt(2**2 + 50), rel=0.05)  # signal and noise in quadrature
+    assert denoised(raw, noise).mean() == pytest.approx(2.0, rel=0.25)  # the 2 levels a frame that are real
+    assert (denoised(np.array([1.0]), 3.0) == 0).all()
+
+
+def test_repeat_render_is_found_by_position_and_a_missing_one_is_named(tmp_path):
+    from probeinterp.methods import RepeatRender
+    from probeinterp.panorama import write_exr
+
+    write_exr(tmp_path / "H000.exr", np.full((8, 16, 3), 0.25, np.float32), [123.456789, 1.0, -0.1])
+    write_exr(tmp_path / "H001.exr", np.full((8, 16, 3), 0.75, np.float32), [3.0, 1.0, 4.0])
+    repeat = RepeatRender(tmp_path)
+    assert repeat.predict(np.array([123.456789, 1.0, -0.1]))[0, 0, 0] == 0.25  # float32 header, float64 query
+    assert repeat.predict([3.0, 1.0, 4.0])[0, 0, 0] == 0.75
+    with pytest.raises(KeyError, match=str(tmp_path)):
+        repeat.predict([3.0, 1.0, 4.1])
+
+
+def test_paired_difference_counts_only_points_beyond_the_noise_floor():
+    from probeinterp.evaluate import paired_difference
+
+    values = pd.DataFrame({"idw": [10.0, 10.0, 10.0, 10.0], "cnn1": [5.0, 9.5, 12.0, 14.0]})
+    floor = pd.Series([1.0, 1.0, 1.0, 1.0])
+    result = paired_difference(values, "cnn1", floor, 500)
+    assert result["vs_idw_mean"] == pytest.approx(0.125)
+    assert result["points_better"] == 1 and result["points_worse"] == 2  # -0.5 is within the floor
+    assert result["vs_idw_ci95_low"] < 0.125 < result["vs_idw_ci95_high"]
+    assert paired_difference(values, "cnn1", None, 500)["points_better"] == 2

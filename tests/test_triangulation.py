@@ -150,3 +150,89 @@ def test_nearest_is_the_nearest_of_all_probes_not_of_the_enclosing_triangle(xz):
     distances = {i: float(np.linalg.norm(KITE[i] - xz)) for i in tri.ids}
     assert min(distances, key=distances.get) == "D"
     assert tri.nearest(xz) == d
+
+
+@pytest.mark.parametrize("xz, inside", [
+    ([2.0, 1.0], True),            # inside Q0 Q1 Q2
+    ([10 / 3, 7 / 3], True),       # inside Q1 Q2 Q3
+    ([2.0, 0.0], True),            # on the outer edge Q0-Q1
+    ([5.0, 4.0], True),            # the vertex Q3
+    ([2.0, -1e-6], False),         # just below Q0-Q1
+    ([-1.5, 2.0], False),          # left of Q0-Q2
+    ([4.5, 1.0], False),           # right of Q1-Q3: x = 4 + z / 4 there
+    ([4.2, 1.0], True),
+])
+def test_contains_is_the_convex_hull(xz, inside):
+    tri = Triangulation.build(QUAD)
+    assert tri.contains(np.array([xz])).tolist() == [inside]
+
+
+# on and next to the hull's edges and vertices too: (t, offset) along Q0-Q1, Q1-Q3, Q3-Q2, Q2-Q0
+HULL = [("Q0", "Q1"), ("Q1", "Q3"), ("Q3", "Q2"), ("Q2", "Q0")]
+near_edge = st.tuples(st.integers(0, 3), st.floats(0, 1), st.sampled_from([0.0, 1e-13, -1e-13, 1e-10, -1e-10, 1e-3]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(-2, 7), st.floats(-2, 6)), max_size=30), st.lists(near_edge, max_size=30))
+def test_contains_agrees_with_locate(queries, edge_queries):
+    """Inside the hull locate finds a triangle around the query (distance 0); outside it the nearest."""
+    from probeinterp.triangulation import closest_barycentric
+
+    tri = Triangulation.build(QUAD)
+    on_edges = []
+    for edge, t, offset in edge_queries:
+        a, b = QUAD[HULL[edge][0]], QUAD[HULL[edge][1]]
+        outward = np.array([(b - a)[1], -(b - a)[0]]) / np.linalg.norm(b - a)  # the hull runs anticlockwise
+        on_edges.append(a + t * (b - a) + offset * outward)
+    xz = np.array([*queries, *on_edges]).reshape(-1, 2)
+    inside = tri.contains(xz)
+    for q, flag in zip(xz, inside):
+        _, dist = closest_barycentric(tri.positions[tri.triangles], q)
+        assert flag == (dist.min() == 0.0), (q.tolist(), dist.min())
+
+
+def test_contains_far_from_the_origin():
+    offset = np.array([1e6, -1e6])
+    tri = Triangulation.build({k: v * 10 + offset for k, v in QUAD.items()})
+    assert tri.contains(offset + np.array([[20.0, 10.0], [20.0, -0.01], [45.0, 10.0]])).tolist() == [True, False, False]
+
+
+def test_coverage_counts_what_lies_outside_the_hull(make_scene, caplog):
+    """Probes at three corners of the 10 m square ROI: the hull is the triangle x + z <= 10."""
+    from conftest import base_scene_spec
+    from probeinterp.triangulation import COVERAGE_SETS, coverage, log_coverage
+
+    spec = base_scene_spec()
+    spec["probes"]["positions"] = [[0, 0], [10, 0], [0, 10]]
+    scene = make_scene(spec)
+    tri = Triangulation.build(scene.probes)
+    rows = {row["set"]: row for row in coverage(scene, tri, {"grid": 2, "heldout": 1, "points": 0})}
+    assert list(rows) == list(COVERAGE_SETS)
+    assert rows["roi_area"]["share_outside"] == pytest.approx(0.5, abs=2e-3)  # exact: 50 of 100 m2
+    assert rows["roi_area"]["inside_geometry"] is None
+    # grid 0.5 .. 9.5 step 1: i + j >= 10 of the 10 x 10 indices lie outside, 45 of them
+    assert (rows["grid"]["positions"], rows["grid"]["outside"], rows["grid"]["inside_geometry"]) == (100, 45, 2)
+    assert rows["grid"]["share_outside"] == pytest.approx(0.45)
+    # A (2.5, 2.5) is inside; B (6.5, 7.5), C (3.1, 7.7), D (8.2, 1.9) are not
+    assert (rows["points"]["outside"], rows["points"]["outside_names"]) == (3, "B C D")
+    held = scene.heldout
+    outside = sorted(n for n, p in held.items() if p.sum() > 10)
+    assert rows["heldout"]["outside"] == len(outside) and rows["heldout"]["outside_names"].split() == outside
+    assert all(row["scene"] == "testscene" for row in rows.values())
+    with caplog.at_level("WARNING"):
+        log_coverage(list(rows.values()), scene)
+    assert "testscene.yaml: 45.00 % of the 100 grid positions (45 positions) lie outside" in caplog.text
+    assert "B C D" in caplog.text and "2 of 100 grid positions are inside or touching geometry" in caplog.text
+
+
+@pytest.mark.parametrize("config_name", ["config", "mini", "paper"])
+def test_shipped_probes_cover_the_roi_and_everything_evaluated(config_name):
+    from conftest import REPO
+    from probeinterp.config import load_config, load_scene
+    from probeinterp.triangulation import coverage
+
+    config = dict(load_config(REPO / "config" / f"{config_name}.yaml"), scenes_dir=str(REPO / "scenes"))
+    for name in ("building", "room", "forest", "corridor", "city"):
+        scene = load_scene(name, config)
+        rows = coverage(scene, Triangulation.build(scene.probes))
+        assert {row["set"]: row["outside"] for row in rows} == dict.fromkeys(("roi_area", "grid", "heldout", "points"), 0), name

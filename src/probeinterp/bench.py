@@ -11,7 +11,7 @@ import time
 import torch
 from torch import nn
 
-from .models import build_model, parameter_count
+from .models import MODELS, build_model, parameter_count
 
 
 def _inputs(model_name: str, batch: int, height: int) -> tuple[torch.Tensor, ...]:
@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.compile:
         variants.append(("compile", {"compile_model": True}))
     print(f"map {2 * args.height}x{args.height}, width {args.width}, batch {args.batch}, {args.threads} threads")
-    for model_name in ("cnn1", "cnn2"):
+    for model_name in MODELS:
         params = parameter_count(build_model(model_name, args.height, args.width, args.fc_out))
         base = None
         for label, options in variants:

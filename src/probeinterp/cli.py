@@ -11,9 +11,21 @@ import sys
 from pathlib import Path
 
 from . import bench
+from .config import read_yaml
 from .methods import METHODS, load_methods
 from .panorama import to_ldr, write_exr
 from .triangulation import Triangulation
+
+
+def scene_exposure(args: argparse.Namespace, scene_dir: Path) -> float:
+    """--exposure if given, else the exposure of the scene file named like the results folder."""
+    if args.exposure is not None:
+        return args.exposure
+    scene_file = Path(args.scenes_dir) / f"{scene_dir.resolve().name}.yaml"
+    if not scene_file.is_file():
+        raise SystemExit(f"probeinterp predict: no scene file {scene_file} to take the exposure from; "
+                         "pass --exposure or --scenes-dir")
+    return float(read_yaml(scene_file).get("exposure", 0.0))
 
 
 def predict(args: argparse.Namespace) -> int:
@@ -25,7 +37,7 @@ def predict(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".png":
         from PIL import Image
 
-        Image.fromarray(to_ldr(hdr, args.exposure)).save(out)
+        Image.fromarray(to_ldr(hdr, scene_exposure(args, scene_dir))).save(out)
     else:
         write_exr(out, hdr, args.at)
     print(f"{args.method} at {args.at} -> {out}")
@@ -41,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--method", choices=METHODS, default="cnn1")
     p.add_argument("--at", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
     p.add_argument("--out", required=True, help=".exr (HDR) or .png (LDR with --exposure)")
-    p.add_argument("--exposure", type=float, default=0.0)
+    p.add_argument("--exposure", type=float, default=None, help="stops for the PNG (default: the scene file's)")
+    p.add_argument("--scenes-dir", default="scenes", help="where the scene files are (for the default exposure)")
     p.set_defaults(run=predict)
     b = commands.add_parser("bench-train", help="training samples/s under each speed option", add_help=False)
     b.set_defaults(run=lambda a: bench.main(a.rest) or 0)

@@ -10,10 +10,19 @@ import jsonschema
 import numpy as np
 import yaml
 from matplotlib.path import Path as PolygonPath
+from scipy.spatial import cKDTree
+
+from .placement import Placed, free_space, place_objects
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_DIR = REPO_ROOT / "workflow" / "schemas"
 POINT_NAMES = ("A", "B", "C", "D")
+# Held-out points keep at least this many training-grid spacings (spacing x grid_subsample, the smaller
+# axis) from every probe and every training-grid point: a held-out point next to a probe or a training
+# sample would score what was stored, not what was interpolated.
+HELDOUT_MIN_SPACINGS = 0.25
+HELDOUT_ROUNDS = 100  # rounds of rejection sampling, each of 4 x heldout.count uniform candidates
+TRAINING_POINTS = ("A", "B")  # members of the training grid; C and D are not
 
 
 class ConfigError(ValueError):
@@ -146,19 +155,47 @@ class Scene:
         return {name: np.asarray(self.spec["points"][name], dtype=np.float64) for name in POINT_NAMES}
 
     @cached_property
-    def heldout(self) -> dict[str, np.ndarray]:
-        """Uniform random ROI points outside every object (rejection sampling over the ROI bounds), seeded."""
-        from .scenegen import free_space  # scenegen builds on Scene
+    def objects(self) -> list[Placed]:
+        """The scene file's procedural objects, seeded; none over a probe, a point A-D or a point of the
+        full training grid (so the geometry does not depend on grid_subsample)."""
+        keep_free = np.array([p for s in ("probes", "points", "full_grid") for p in getattr(self, s).values()])
+        return place_objects(self.spec["geometry"], keep_free, self.height)
 
+    @property
+    def heldout_min_distance(self) -> float:
+        """How far (x-z) a held-out point stays from every probe and training-grid point."""
+        step = np.asarray(self.spec["grid"]["spacing"], dtype=np.float64) * self.grid_subsample
+        return HELDOUT_MIN_SPACINGS * float(step.min())
+
+    @cached_property
+    def heldout(self) -> dict[str, np.ndarray]:
+        """Uniform random ROI points (rejection sampling over the ROI bounds, seeded) outside every object
+        and at least `heldout_min_distance` from every probe and training-grid point. Raises ConfigError
+        when HELDOUT_ROUNDS rounds do not find heldout.count of them."""
         rng = np.random.default_rng(self.heldout_seed)
         lo, hi = self.roi_bounds
+        keep_away = cKDTree(np.array([*self.probes.values(), *self.grid.values()]))
+        min_distance = self.heldout_min_distance
+        per_round = 4 * self.heldout_count
         found: list[np.ndarray] = []
-        for _round in range(100):
+        for _round in range(HELDOUT_ROUNDS):
             if len(found) >= self.heldout_count:
                 break
-            candidates = rng.uniform(lo, hi, size=(4 * self.heldout_count, 2))
+            candidates = rng.uniform(lo, hi, size=(per_round, 2))
             candidates = candidates[self.in_roi(candidates)]
-            found.extend(candidates[free_space(self, candidates)])
+            candidates = candidates[free_space(self.objects, candidates, self.height)]
+            distance, _ = keep_away.query(candidates)
+            found.extend(candidates[distance >= min_distance])
+        if len(found) < self.heldout_count:
+            step = np.asarray(self.spec["grid"]["spacing"], dtype=np.float64) * self.grid_subsample
+            raise ConfigError(
+                f"{self.path}: heldout: found only {len(found)} of heldout.count = {self.heldout_count} random "
+                f"ROI points outside every object and at least {min_distance:.4g} ({HELDOUT_MIN_SPACINGS} x "
+                f"training-grid spacing {step.min():.4g} = grid.spacing {self.spec['grid']['spacing']} x "
+                f"grid_subsample {self.grid_subsample}) from every one of the {len(self.probes)} probes and "
+                f"{len(self.grid)} training-grid points, in {HELDOUT_ROUNDS} rounds of {per_round} candidates "
+                f"(seed {self.heldout_seed}); lower heldout.count in the config, or leave more room between "
+                f"the probes")
         return {f"H{i:03d}": p for i, p in enumerate(found[: self.heldout_count])}
 
     def positions(self, capture_set: str) -> dict[str, np.ndarray]:
@@ -201,6 +238,7 @@ class Scene:
                 raise ConfigError(f"{where}: points.{name}: {xz.tolist()} is a training-grid point; C and D must not be")
             if np.linalg.norm(probes - xz, axis=1).min() <= self.tolerance:
                 raise ConfigError(f"{where}: points.{name}: {xz.tolist()} coincides with a probe")
+        self.heldout  # noqa: B018 -- sampled now, so a config that cannot meet its distance fails at load
 
 
 def load_scene(name: str, config: dict) -> Scene:

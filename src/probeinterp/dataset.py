@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from .capture import read_dropped
 from .config import Scene
 from .atomic import atomic_path
 from .panorama import HALF_MAX, read_exr, to_ldr
@@ -85,10 +86,26 @@ def load_panoramas(paths: list[Path], exposure: float, encoding: str, desc: str)
 
 def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path], probes_dir: str | Path,
          out_path: str | Path, encoding: str) -> dict:
-    """Write the training set of one scene to `out_path` (.npz); returns a summary for the log."""
-    grid_paths = sorted(p for d in grid_dirs for p in Path(d).glob("G*.exr"))
-    if len(grid_paths) != len(scene.grid):
-        raise ValueError(f"{scene.name}: expected {len(scene.grid)} grid panoramas in {grid_dirs}, found {len(grid_paths)}")
+    """Write the training set of one scene to `out_path` (.npz); returns a summary for the log.
+
+    The set is the config's training grid less the positions capture dropped as inside geometry (listed in
+    each grid directory's dropped.json): exactly those panoramas must be present, each once."""
+    dirs = [str(d) for d in grid_dirs]
+    dropped = read_dropped(scene, "grid", grid_dirs)
+    expected = set(scene.grid) - set(dropped)
+    grid_paths = sorted((p for d in grid_dirs for p in Path(d).glob("G*.exr")), key=lambda p: (p.stem, str(p)))
+    found = [p.stem for p in grid_paths]
+    if len(found) != len(expected) or set(found) != expected:
+        missing = sorted(expected - set(found))
+        extra = sorted(set(found) - expected)
+        twice = sorted({n for n in found if found.count(n) > 1})
+        raise ValueError(
+            f"{scene.path}: expected {len(expected)} grid panoramas ({len(scene.grid)} training-grid points, "
+            f"{len(dropped)} dropped as inside geometry) in {dirs}, found {len(grid_paths)}"
+            + (f"; missing {_few(missing)}" if missing else "")
+            + (f"; not expected {_few(extra)} (dropped as inside geometry, or not a training-grid point of "
+               f"this config)" if extra else "")
+            + (f"; in more than one directory {_few(twice)}" if twice else ""))
     targets, positions = load_panoramas(grid_paths, scene.exposure, encoding, f"{scene.name}/grid")
     probe_maps, _ = load_panoramas([Path(probes_dir) / f"{i}.exr" for i in triangulation.ids],
                                    scene.exposure, encoding, f"{scene.name}/probes")
@@ -102,9 +119,15 @@ def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path]
                  probe_maps=probe_maps, probe_ids=np.array(triangulation.ids),
                  probe_positions=triangulation.positions, probe_triangles=triangulation.triangles,
                  names=np.array([p.stem for p in grid_paths]), encoding=np.array(encoding),
-                 exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())))
+                 exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())),
+                 dropped=np.array(sorted(dropped), dtype=str))
     return {"samples": len(targets), "probes": len(probe_maps), "shape": targets.shape[1:],
+            "grid_points": len(scene.grid), "dropped_inside_geometry": len(dropped), "dropped": sorted(dropped),
             "bytes": out_path.stat().st_size}
+
+
+def _few(names: list[str], limit: int = 10) -> str:
+    return ", ".join(names[:limit]) + (f" and {len(names) - limit} more" if len(names) > limit else "")
 
 
 def box_downsample(maps: np.ndarray, height: int) -> np.ndarray:

@@ -7,11 +7,14 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from .config import POINT_NAMES, Scene
-from .metrics import Lpips, bootstrap_mean, flip_map, mse
+from .capture import captured_positions
+from .config import POINT_NAMES, TRAINING_POINTS, Scene
+from .methods import NOISE_FLOOR
+from .metrics import ACCURACY_METRICS, Lpips, bootstrap_mean, flip_map, mse
 from .panorama import read_exr, to_ldr, write_exr
+from .triangulation import Triangulation
 
-TRAINING_POINTS = ("A", "B")  # A and B are training-grid points; C and D are not
+BASELINE = "idw"  # the paper's interpolated reflection probes: what every method is compared with
 
 
 def predict_points(method, scene: Scene, out_dir: str | Path) -> None:
@@ -33,49 +36,73 @@ def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpip
             "lpips": lpips_metric(reference, test)}
 
 
-def evaluate_points(scene: Scene, truth_dir: str | Path, prediction_dirs: dict[str, str | Path]) -> pd.DataFrame:
-    """One row per (point, method) with every metric; `lpips_backbone` names LPIPS's AlexNet weights."""
+def evaluate_points(scene: Scene, truth_dir: str | Path, prediction_dirs: dict[str, str | Path],
+                    triangulation: Triangulation) -> pd.DataFrame:
+    """One row per (point, method) with every metric; `lpips_backbone` names LPIPS's AlexNet weights and
+    `inside_hull` whether the point lies inside the probes' convex hull."""
     lpips_metric = Lpips()
+    points = scene.points
+    inside = dict(zip(points, triangulation.contains(np.array(list(points.values())))))
     rows = []
     for point in POINT_NAMES:
         truth, _ = read_exr(Path(truth_dir) / f"{point}.exr")
         for method, folder in prediction_dirs.items():
             prediction, _ = read_exr(Path(folder) / f"{point}.exr")
             rows.append({"scene": scene.name, "point": point, "in_training_set": point in TRAINING_POINTS,
-                         "method": method, **score(truth, prediction, scene.exposure, lpips_metric),
+                         "inside_hull": bool(inside[point]), "method": method,
+                         **score(truth, prediction, scene.exposure, lpips_metric),
                          "lpips_backbone": lpips_metric.backbone})
     return pd.DataFrame(rows)
 
 
 def metric_table(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
     """The tidy table of one metric (LPIPS keeps its backbone column, stated in every row)."""
-    columns = ["scene", "point", "in_training_set", "method", metric]
+    columns = ["scene", "point", "in_training_set", "inside_hull", "method", metric]
     return frame[columns + (["lpips_backbone"] if metric == "lpips" else [])]
 
 
 def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric: Lpips) -> pd.DataFrame:
-    """Every metric of every method at each held-out point: one row per (method, point)."""
+    """Every metric of every method at each held-out point (those the capture did not drop as inside
+    geometry): one row per (method, point)."""
     rows = []
-    positions = scene.positions("heldout")
+    positions = captured_positions(scene, "heldout", [heldout_dir])
     for name in tqdm(sorted(positions), desc=f"{scene.name}/heldout", unit="point"):
         truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
         for method_name, method in methods.items():
             rows.append({"method": method_name, "point": name,
                          **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
-    return pd.DataFrame(rows, columns=["method", "point", "mse", "flip", "lpips"])
+    return pd.DataFrame(rows, columns=["method", "point", *ACCURACY_METRICS])
 
 
-def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int) -> pd.DataFrame:
-    """Mean and 95 % bootstrap interval of each metric over the held-out points, per method."""
+def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None, bootstrap_samples: int) -> dict:
+    """`method` against the baseline (IDW), point by point: the mean of the paired differences with its 95 %
+    bootstrap interval, and the points where it is better or worse by more than the noise floor there
+    (the same metric between two renders of the point); without a floor, by any amount."""
+    diff = (values[method] - values[BASELINE]).to_numpy()
+    mean, low, high = bootstrap_mean(diff, bootstrap_samples)
+    beyond = np.abs(diff) > (floor.to_numpy() if floor is not None else 0.0)
+    return {f"vs_{BASELINE}_mean": mean, f"vs_{BASELINE}_ci95_low": low, f"vs_{BASELINE}_ci95_high": high,
+            "points_better": int(((diff < 0) & beyond).sum()), "points_worse": int(((diff > 0) & beyond).sum())}
+
+
+def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int,
+                     triangulation: Triangulation) -> pd.DataFrame:
+    """Per method and metric over the held-out points: the mean with its 95 % bootstrap interval and the
+    paired comparison with IDW (every metric is lower-is-better); how many points lie outside the hull."""
     lpips_metric = Lpips()
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
+    positions = np.array(list(captured_positions(scene, "heldout", [heldout_dir]).values())).reshape(-1, 3)
+    outside = int((~triangulation.contains(positions[:, [0, 2]])).sum())
     rows = []
-    for method_name in methods:
-        subset = frame[frame["method"] == method_name]
-        for metric in ("mse", "flip", "lpips"):
-            mean, low, high = bootstrap_mean(subset[metric].to_numpy(), bootstrap_samples)
-            rows.append({"scene": scene.name, "method": method_name, "metric": metric, "points": len(subset),
-                         "mean": mean, "ci95_low": low, "ci95_high": high,
+    for metric in ACCURACY_METRICS:
+        values = frame.pivot(index="point", columns="method", values=metric)
+        floor = values[NOISE_FLOOR] if NOISE_FLOOR in values else None
+        for method_name in methods:
+            mean, low, high = bootstrap_mean(values[method_name].to_numpy(), bootstrap_samples)
+            paired = paired_difference(values, method_name, floor, bootstrap_samples) \
+                if method_name not in (BASELINE, NOISE_FLOOR) and BASELINE in values else {}
+            rows.append({"scene": scene.name, "method": method_name, "metric": metric, "points": len(values),
+                         "points_outside_hull": outside, "mean": mean, "ci95_low": low, "ci95_high": high, **paired,
                          "lpips_backbone": lpips_metric.backbone if metric == "lpips" else ""})
     return pd.DataFrame(rows)
 
@@ -91,5 +118,5 @@ def evaluate_variant(scene: Scene, method, heldout_dir: str | Path, path_positio
     return {"scene": scene.name, "method": f"{method.name} (w{settings['width']}, {map_size})", "model": method.name,
             "width": settings["width"], "map_size": map_size, "points": len(frame),
             **{f"heldout_{metric}": float(frame[metric].mean()) if len(frame) else float("nan")
-               for metric in ("mse", "flip", "lpips")},
+               for metric in ACCURACY_METRICS},
             **time_method(method, path_positions, repeats, scene.exposure)}

@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .config import Scene  # noqa: E402
+from .config import TRAINING_POINTS, Scene  # noqa: E402
 from .panorama import read_exr, to_ldr  # noqa: E402
 from .triangulation import Triangulation  # noqa: E402
 
@@ -46,7 +46,7 @@ def plot_triangulations(scenes: list[Scene], triangulations: list[Triangulation]
         ax.triplot(tri.positions[:, 0], tri.positions[:, 1], tri.triangles, color="tab:blue", lw=0.8, zorder=2)
         ax.scatter(tri.positions[:, 0], tri.positions[:, 1], s=14, color="tab:blue", label="probes", zorder=3)
         for name, xz in scene.points.items():
-            colour = "tab:green" if name in ("A", "B") else "tab:red"
+            colour = "tab:green" if name in TRAINING_POINTS else "tab:red"
             ax.scatter(*xz, marker="*", s=90, color=colour, zorder=4)
             ax.annotate(name, xz, xytext=(4, 4), textcoords="offset points", fontsize=9, weight="bold")
         ax.set_title(f"{scene.name}: {len(tri.ids)} probes, {len(tri.triangles)} triangles, {len(grid)} grid points",
@@ -149,12 +149,13 @@ def plot_smoothness(changes: dict[str, dict[str, np.ndarray]], path: str | Path)
     fig, axes = _grid_of_axes(len(changes), 1, (9, 2.6))
     for ax, (scene, by_method) in zip(axes, changes.items()):
         for method, change in by_method.items():
-            style = {"color": "k", "lw": 2, "label": "ground truth (realtime_probe)"} if method == "realtime_probe" \
-                else {"lw": 1, "label": method}
+            styles = {"realtime_probe": {"color": "0.6", "lw": 1.5, "label": "ground truth, with render noise"},
+                      "realtime_probe (noise removed)": {"color": "k", "lw": 2, "label": "ground truth, noise removed"}}
+            style = styles.get(method, {"lw": 1, "label": method})
             ax.plot(np.arange(1, len(change) + 1), change, **style)
         ax.set_title(scene, fontsize=10)
         ax.set_xlabel("frame")
-        ax.set_ylabel("mean |change| (LDR)")
+        ax.set_ylabel("RMS change (LDR)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
     save(fig, path)

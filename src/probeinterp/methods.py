@@ -11,14 +11,15 @@ import numpy as np
 import torch
 
 from .dataset import Normalisation, decode, to_unit
-from .models import build_model
+from .models import MODELS, build_model
 from .panorama import read_exr, to_ldr
 from .speed import optimise_for_inference
 from .triangulation import Triangulation
 
 PROBE_METHODS = ("idw", "barycentric", "nearest")
-CNN_METHODS = ("cnn1", "cnn2")
+CNN_METHODS = MODELS
 METHODS = CNN_METHODS + PROBE_METHODS
+NOISE_FLOOR = "noise_floor"  # not a method: a second render of the truth, scored like one (RepeatRender)
 
 
 class ProbeBlend:
@@ -157,6 +158,28 @@ class CNNMethod:
     def predict(self, position) -> np.ndarray:
         unit = self.run(self.prepare(position))[0].float().cpu().numpy()
         return decode(unit, self.exposure, self.encoding)
+
+
+class RepeatRender:
+    """The noise floor: an independent second render of every evaluation point (same spp, another seed).
+    Scored against the ground truth like a method, it is how far two renders of one point differ; a
+    method's difference to another means something only where it is larger than this."""
+
+    name = NOISE_FLOOR
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        renders = [read_exr(path) for path in sorted(self.folder.glob("*.exr"))]
+        self.maps = [rgb for rgb, _ in renders]
+        self.positions = np.array([position for _, position in renders]).reshape(-1, 3)
+
+    def predict(self, position) -> np.ndarray:
+        """The repeat render captured at `position` (EXR headers store positions in float32)."""
+        position = np.asarray(position, dtype=np.float64)
+        distance = np.linalg.norm(self.positions - position, axis=1) if len(self.positions) else np.array([np.inf])
+        if distance.min() > 1e-5 * (1 + np.linalg.norm(position)):
+            raise KeyError(f"{self.folder}: no repeat render at {position.tolist()}; rerun its capture")
+        return self.maps[int(distance.argmin())]
 
 
 def load_methods(names: list[str], models_dir: str | Path, probes_dir: str | Path,

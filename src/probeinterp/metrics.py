@@ -13,6 +13,8 @@ from scipy import stats
 
 from .lpips_weights import find_backbone
 
+ACCURACY_METRICS = ("mse", "flip", "lpips")  # every one lower-is-better
+
 
 def mse(reference_ldr: np.ndarray, test_ldr: np.ndarray) -> float:
     """Mean over pixels and channels of squared differences of 0-255 values (the paper's tables)."""

@@ -94,13 +94,16 @@ class CNN2(nn.Module):
         return self.decoder(torch.cat([encoded, weight_features], dim=1))
 
 
+MODELS = ("cnn1", "cnn2")
+
+
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2) -> nn.Module:
     """The factory the training rule, the checkpoints and the benchmarks all use."""
     if name == "cnn1":
         return CNN1(in_features, height, width, fc_out)
     if name == "cnn2":
         return CNN2(height, width, fc_out)
-    raise ValueError(f"unknown model '{name}' (cnn1 or cnn2)")
+    raise ValueError(f"unknown model '{name}' (one of {MODELS})")
 
 
 def parameter_count(model: nn.Module) -> int:

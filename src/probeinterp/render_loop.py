@@ -20,6 +20,14 @@ def path_through(points: list[np.ndarray], frames: int) -> np.ndarray:
     return np.stack([np.interp(s, lengths, points[:, k]) for k in range(3)], axis=1)
 
 
+LOOP_ORDER = ("A", "C", "B", "D")  # the sphere's path through the evaluation points
+
+
+def loop_path(points: dict[str, np.ndarray], frames: int) -> np.ndarray:
+    """The render loop's path: `frames` positions through points A, C, B and D (name -> (x, y, z))."""
+    return path_through([points[p] for p in LOOP_ORDER], frames)
+
+
 class MirrorSphereView:
     """A camera looking along +z at a mirror sphere that fills the middle of a `size` x `size` frame.
 
@@ -65,53 +73,77 @@ def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, 
 
 
 class RealtimeProbe:
-    """The paper's real-time reflection probe: a Mitsuba render of the panorama at the sphere every frame."""
+    """The paper's real-time reflection probe: a Mitsuba render of the panorama at the sphere every frame.
+    Every frame gets its own seed, so its path-tracing noise is independent of the other frames' and the
+    noise's share of a frame-to-frame change can be measured and taken out (`noise_change`)."""
 
     name = "realtime_probe"
 
     def __init__(self, renderer):
         self.renderer = renderer
+        self.frame = 0
 
     def prepare(self, position):
         return position
 
-    def run(self, position):
-        return self.renderer.render(position)
+    def run(self, position, seed: int | None = None):
+        if seed is None:
+            self.frame += 1
+            seed = self.frame
+        return self.renderer.render(position, seed=seed)
 
     def to_image(self, output, exposure):
         return to_ldr(output, exposure)
 
 
 def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
-    """Mean absolute LDR change between consecutive maps (len(maps) - 1 values)."""
+    """RMS LDR change between consecutive maps (len(maps) - 1 values)."""
     stack = np.stack(maps).astype(np.float32)
-    return np.abs(np.diff(stack, axis=0)).mean(axis=(1, 2, 3))
+    return np.sqrt(np.square(np.diff(stack, axis=0)).mean(axis=(1, 2, 3)))
+
+
+def noise_change(realtime: RealtimeProbe, positions: np.ndarray, exposure: float) -> float:
+    """The RMS LDR change between two independent renders of the same position, over `positions`: what
+    path-tracing noise alone adds to a frame-to-frame change of the ground truth (in quadrature)."""
+    squares = [np.square(realtime.to_image(realtime.run(p, seed=2**20 + 2 * k), exposure).astype(np.float32)
+                         - realtime.to_image(realtime.run(p, seed=2**20 + 2 * k + 1), exposure)).mean()
+               for k, p in enumerate(positions)]
+    return float(np.sqrt(np.mean(squares)))
+
+
+def denoised(change: np.ndarray, noise: float) -> np.ndarray:
+    """A change with independent noise of RMS `noise` taken out: sqrt(max(change^2 - noise^2, 0))."""
+    return np.sqrt(np.clip(np.square(change) - noise**2, 0.0, None))
 
 
 def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
-            frame_size: int, strip_frames: int = 6):
+            frame_size: int, strip_frames: int = 6, noise_positions: int = 8):
     """Run the loop for the real-time probe and every method.
 
     Returns (fps rows, smoothness rows, per-frame map change by method, strip of frames with one row per
-    method). The real-time probe's renders are the ground truth that smoothness is measured against, and
-    its first one is the background of every frame.
+    method). The real-time probe's renders are the ground truth that smoothness is measured against, with
+    their noise (measured at `noise_positions` positions of the path) taken out; its first one is the
+    background of every frame.
     """
     background = to_ldr(realtime.run(path[0]), exposure)
     view = MirrorSphereView(frame_size, background.shape[0], background)
     keep_every = max(1, len(path) // strip_frames)
     runs = {name: run_loop(method, path, view, exposure, keep_every)
             for name, method in [(realtime.name, realtime), *methods.items()]}
-    truth_change = frame_changes(runs[realtime.name][1])
-    fps_rows, smooth_rows, changes = [], [], {}
+    noise = noise_change(realtime, path[np.linspace(0, len(path) - 1, noise_positions).round().astype(int)], exposure)
+    raw_truth = frame_changes(runs[realtime.name][1])
+    truth_change = denoised(raw_truth, noise)
+    fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": truth_change}
     map_size = f"{background.shape[1]}x{background.shape[0]}"
     for name, (fps, maps, _) in runs.items():
         change = frame_changes(maps)
-        excess = change - truth_change
+        excess = (truth_change if name == realtime.name else change) - truth_change
         changes[name] = change
         fps_rows.append({"scene": scene_name, "method": name, "fps": fps, "frames": len(path), "map_size": map_size,
                          "frame_size": f"{frame_size}x{frame_size}"})
         smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
-                            "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean())})
+                            "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),
+                            "ground_truth_noise": noise, "ground_truth_raw_mean_change": float(raw_truth.mean())})
     strip = np.concatenate([np.concatenate(frames[:strip_frames], axis=1) for _, _, frames in runs.values()], axis=0)
     return fps_rows, smooth_rows, changes, strip

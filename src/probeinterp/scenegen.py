@@ -5,11 +5,11 @@ lights); what makes a forest a forest lives in its scene file.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .config import ConfigError, Scene
+from .placement import Placed
+from .placement import free_space as placement_free_space
 
 
 def _material(color, emission=None) -> dict:
@@ -62,69 +62,16 @@ def _primitive(mi, shape: str, base_xz, elevation: float, size, material: dict) 
     return {"type": "sphere", "center": [x, elevation + radius, z], "radius": radius, **material}
 
 
-def _extents(shape: str, size: tuple[float, float, float]) -> tuple[float, float, float]:
-    """The extents an object really has: spheres are round, with the mean of the drawn extents."""
-    if shape == "sphere":
-        d = sum(size) / 3
-        return d, d, d
-    return size
-
-
-@dataclass(frozen=True)
-class Placed:
-    shape: str
-    center: np.ndarray  # x, z
-    elevation: float
-    size: tuple[float, float, float]  # full extents x, y, z
-    color: list
-    emission: list | None
-
-    def blocks(self, xz: np.ndarray, height: float, clearance: float = 0.0) -> np.ndarray:
-        """Which xz positions at `height` lie inside this object's footprint (grown by clearance)."""
-        if not self.elevation <= height <= self.elevation + self.size[1]:
-            return np.zeros(len(xz), dtype=bool)
-        half = np.array([self.size[0], self.size[2]]) / 2 + clearance
-        return np.all(np.abs(np.asarray(xz).reshape(-1, 2) - self.center) <= half, axis=1)
-
-
 def placed_objects(scene: Scene) -> list[Placed]:
-    """Every procedural object of the scene, seeded. Objects are never placed over a probe, an
-    evaluation point or a point of the scene's full training grid (so the geometry is the same
-    whatever grid_subsample a config uses); a scattered object retries a few spots first."""
-    geometry = scene.spec["geometry"]
-    keep_free = np.array([p for s in ("probes", "points", "full_grid") for p in getattr(scene, s).values()])
-    rng = np.random.default_rng(geometry["seed"])
-    placed = []
-    for group in geometry["objects"]:
-        for k in range(group["count"]):
-            for _attempt in range(1 if group["placement"] == "array" else 20):
-                size = tuple(float(rng.uniform(*group["size"][axis])) for axis in "xyz")
-                elevation = float(rng.uniform(*group["elevation"]))
-                if group["placement"] == "array":
-                    center = np.asarray(group["start"], float) + k * np.asarray(group["step"], float)
-                else:
-                    (x0, z0), (x1, z1) = group["region"]
-                    center = rng.uniform([x0, z0], [x1, z1])
-                color = group["colors"][rng.integers(len(group["colors"]))]
-                parts = [Placed(group["shape"], center, elevation, _extents(group["shape"], size), color,
-                                group.get("emission"))]
-                if "crown" in group:
-                    crown = tuple(float(rng.uniform(*group["crown"]["size"][axis])) for axis in "xyz")
-                    crown_color = group["crown"]["colors"][rng.integers(len(group["crown"]["colors"]))]
-                    crown = _extents("sphere", crown)
-                    parts.append(Placed("sphere", center, elevation + size[1] - 0.2 * crown[1], crown, crown_color, None))
-                if not any(p.blocks(keep_free, scene.height, group["clearance"]).any() for p in parts):
-                    placed.extend(parts)
-                    break
-    return placed
+    """Every procedural object of the scene, seeded (see `placement.place_objects`): never over a probe,
+    an evaluation point or a point of the scene's full training grid, so the geometry is the same whatever
+    grid_subsample a config uses."""
+    return scene.objects
 
 
 def free_space(scene: Scene, xz: np.ndarray) -> np.ndarray:
     """Which positions are not inside a procedural object at the scene's height."""
-    free = np.ones(len(xz), dtype=bool)
-    for obj in placed_objects(scene):
-        free &= ~obj.blocks(xz, scene.height)
-    return free
+    return placement_free_space(scene.objects, xz, scene.height)
 
 
 def _lighting(mi, lighting: dict) -> dict:

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import copy
 import logging
+import platform
 import time
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -52,6 +54,16 @@ def optimise_for_inference(model: torch.nn.Module, check: tuple[tuple[torch.Tens
     return (model.to(torch.bfloat16), torch.bfloat16) if bf16 else (model, torch.float32)
 
 
+def device_name(device) -> str:
+    """The hardware a timing ran on, for the tables: the GPU's name, or the CPU's model."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return f"cuda: {torch.cuda.get_device_name(device)}"
+    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                  if line.startswith("model name")), None) if Path("/proc/cpuinfo").is_file() else None
+    return f"cpu: {model or platform.processor() or platform.machine()}"
+
+
 def time_method(method, positions: np.ndarray, repeats: int, exposure: float) -> dict:
     """Mean time (ms) over `repeats` consecutive predictions along `positions`: the total (input
     preparation, prediction, conversion to an LDR image) and the prediction alone."""
@@ -84,6 +96,7 @@ def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure:
             height = timed.map_height
             rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": timed.variant,
                          "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
-                         "repeats": count, "batch_size": 1, "device": "cpu", "threads": torch.get_num_threads(),
+                         "repeats": count, "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
+                         "threads": torch.get_num_threads(),
                          "weights": timed.inputs_label})
     return rows

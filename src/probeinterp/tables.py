@@ -7,8 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from .atomic import atomic_path, write_text
-
-ACCURACY = ("mse", "flip", "lpips")  # the accuracy metrics, in table order
+from .metrics import ACCURACY_METRICS
 
 
 def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[str] | None = None,
@@ -47,18 +46,21 @@ def pareto_front(frame: pd.DataFrame, cost: str, error: str) -> pd.Series:
 
 
 def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Per scene and method: time per prediction (fp32 and optimised, at the trained map size) against
+    """Per scene and method: time per prediction, in total (input preparation, prediction and conversion to
+    LDR) and for the prediction alone (fp32 and optimised, at the trained map size), against
     held-out accuracy, plus any CNN variants (other widths and map sizes), with the Pareto front on
     (fp32 time, MSE) marked per scene."""
     trained = timing[~timing["weights"].str.contains("timing only")]
-    fp32 = trained[~trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
-    optimised = trained[trained["variant"].str.startswith("optimised")].groupby(["scene", "method"])["total_ms"].min()
+    optimised = trained["variant"].str.startswith("optimised")
+    times = {f"{prefix}{column}": trained[chosen].groupby(["scene", "method"])[column].min()
+             for prefix, chosen in (("", ~optimised), ("optimised_", optimised))
+             for column in ("total_ms", "predict_ms")}
     accuracy = heldout.pivot_table(index=["scene", "method"], columns="metric", values="mean")
-    frame = pd.DataFrame({"total_ms": fp32, "optimised_total_ms": optimised}).join(accuracy[list(ACCURACY)])
-    frame = frame.reset_index().rename(columns={metric: f"heldout_{metric}" for metric in ACCURACY})
+    frame = pd.DataFrame(times).join(accuracy[list(ACCURACY_METRICS)])
+    frame = frame.reset_index().rename(columns={metric: f"heldout_{metric}" for metric in ACCURACY_METRICS})
     if variants is not None and len(variants):
-        frame = pd.concat([frame, variants[["scene", "method", "total_ms", *(f"heldout_{m}" for m in ACCURACY)]]],
-                          ignore_index=True)
+        columns = ["scene", "method", "total_ms", "predict_ms", *(f"heldout_{m}" for m in ACCURACY_METRICS)]
+        frame = pd.concat([frame, variants[columns]], ignore_index=True)
     frame["pareto"] = False
     for _, group in frame.groupby("scene"):
         frame.loc[group.index, "pareto"] = pareto_front(group, "total_ms", "heldout_mse")

@@ -18,10 +18,9 @@ from tqdm import tqdm
 
 from .atomic import atomic_path, write_text
 from .dataset import TrainingSet
-from .models import build_model, parameter_count
+from .models import MODELS, build_model, parameter_count
 
 log = logging.getLogger(__name__)
-MODELS = ("cnn1", "cnn2")
 
 
 class TrainingError(RuntimeError):

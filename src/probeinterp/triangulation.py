@@ -7,13 +7,16 @@ that triangle, so both stay finite, non-negative and sum to 1.
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import Delaunay
+from scipy.spatial import ConvexHull, Delaunay
 
 from .atomic import write_text
+
+log = logging.getLogger(__name__)
 
 EPSILON = 1e-9  # the paper's epsilon in w'_i = 1 / (||p_i - x|| + eps)
 
@@ -73,6 +76,26 @@ class Triangulation:
     def nearest(self, xz) -> int:
         return int(np.argmin(np.linalg.norm(self.positions - np.asarray(xz, dtype=np.float64), axis=1)))
 
+    def contains(self, xz: np.ndarray) -> np.ndarray:
+        """Which x-z positions (n, 2) lie inside the probes' convex hull, in or on some triangle: exactly
+        those `locate` finds a triangle around (closest_barycentric distance 0); the others fall back to the
+        closest triangle. Vectorised: one half-plane test per hull edge; only positions within 1e-9 of the
+        hull's size of its boundary are settled by closest_barycentric, one by one."""
+        xz = np.asarray(xz, dtype=np.float64).reshape(-1, 2)
+        centre = self.positions.mean(axis=0)  # relative coordinates keep precision far from the origin
+        hull = ConvexHull(self.positions - centre)
+        normals, offsets = hull.equations[:, :2], hull.equations[:, 2]  # outward unit normals: n.x + d <= 0
+        band = 1e-9 * float(np.ptp(self.positions, axis=0).max())
+        relative = xz - centre
+        farthest = np.full(len(xz), -np.inf)  # the largest signed distance outside any hull edge
+        for normal, offset in zip(normals, offsets):  # a few hull edges, all positions at once
+            farthest = np.maximum(farthest, relative @ normal + offset)
+        inside = farthest < -band
+        triangles = self.positions[self.triangles]
+        for k in np.flatnonzero(np.abs(farthest) <= band):
+            inside[k] = closest_barycentric(triangles, xz[k])[1].min() == 0.0
+        return inside
+
 
 def idw_weights(vertices: np.ndarray, xz) -> np.ndarray:
     """w'_i = 1 / (||p_i - x|| + eps), normalised to sum 1 (paper, section 3.2).
@@ -115,3 +138,63 @@ def closest_barycentric(triangles: np.ndarray, xz: np.ndarray) -> tuple[np.ndarr
         bary[closer] = 0.0
         bary[closer, i], bary[closer, j] = 1 - t[closer], t[closer]
     return np.where(inside[:, None], inside_bary, bary), np.where(inside, 0.0, dist)
+
+
+# Cells per axis of the cell-centred lattice over the ROI bounds on which the ROI area outside the hull is
+# measured (the share of lattice points of the ROI that fall outside; an error of order 1 / ROI_LATTICE).
+ROI_LATTICE = 1024
+COVERAGE_SETS = ("roi_area", "grid", "heldout", "points")
+
+
+def roi_lattice(scene) -> np.ndarray:
+    """Cell centres (n, 2) of a ROI_LATTICE x ROI_LATTICE lattice over the ROI bounds that lie in the ROI."""
+    lo, hi = scene.roi_bounds
+    axes = [lo[k] + (np.arange(ROI_LATTICE) + 0.5) / ROI_LATTICE * (hi[k] - lo[k]) for k in range(2)]
+    gx, gz = np.meshgrid(*axes, indexing="ij")
+    lattice = np.stack([gx.ravel(), gz.ravel()], -1)
+    return lattice[scene.in_roi(lattice)]
+
+
+def coverage(scene, triangulation: Triangulation, inside_geometry: dict[str, int] | None = None) -> list[dict]:
+    """How much of what is evaluated lies outside the probes' convex hull (where every probe method falls
+    back to the closest triangle): one row per set, tidy.
+
+    roi_area: lattice points of the ROI (see ROI_LATTICE), so share_outside is the share of the ROI's area;
+    grid: the config's training grid; heldout: the random held-out points; points: A-D. `outside_names`
+    lists the held-out points and points A-D outside. `inside_geometry` (set -> count), where given, is the
+    number of the set's positions inside or touching geometry (dropped from the grid and held-out sets);
+    None where not measured (always for roi_area)."""
+    sets = {"roi_area": roi_lattice(scene)}
+    named = {"grid": scene.grid, "heldout": scene.heldout, "points": scene.points}
+    sets.update({name: np.array(list(positions.values())).reshape(-1, 2) for name, positions in named.items()})
+    rows = []
+    for name in COVERAGE_SETS:
+        xz = sets[name]
+        outside = ~triangulation.contains(xz) if len(xz) else np.zeros(0, dtype=bool)
+        names = [n for n, out in zip(named[name], outside) if out] if name in ("heldout", "points") else []
+        rows.append({"scene": scene.name, "set": name, "positions": len(xz), "outside": int(outside.sum()),
+                     "share_outside": float(outside.mean()) if len(xz) else 0.0,
+                     "inside_geometry": None if inside_geometry is None or name == "roi_area"
+                     else int(inside_geometry.get(name, 0)),
+                     "outside_names": " ".join(names)})
+    return rows
+
+
+def log_coverage(rows: list[dict], scene) -> None:
+    """A warning for every set with positions outside the probes' hull or inside geometry; else one info."""
+    quiet = True
+    for row in rows:
+        if row["outside"]:
+            quiet = False
+            what = ("of the ROI area", "lattice points") if row["set"] == "roi_area" else \
+                (f"of the {row['positions']} {row['set']} positions", "positions")
+            names = f": {row['outside_names']}" if row["outside_names"] else ""
+            log.warning("%s: %.2f %% %s (%d %s) lie outside the probes' convex hull and use the nearest "
+                        "triangle%s", scene.path, 100 * row["share_outside"], what[0], row["outside"], what[1], names)
+        if row["inside_geometry"]:
+            quiet = False
+            log.warning("%s: %d of %d %s positions are inside or touching geometry (dropped by capture)",
+                        scene.path, row["inside_geometry"], row["positions"], row["set"])
+    if quiet:
+        log.info("%s: the probes' convex hull covers the ROI, the training grid, the held-out points and "
+                 "points A-D; no capture position is inside geometry", scene.path)

@@ -1,5 +1,6 @@
 rule capture:
-    """Render one capture set of a scene (probes, points A-D, held-out points, or one training-grid shard)."""
+    """Render one capture set of a scene: probes, points A-D, held-out points (each of these two also
+    repeated with an independent seed, for the noise floor), or one training-grid shard."""
     input:
         scene=get_scene_file,
     output:

@@ -1,6 +1,8 @@
 from snakemake.utils import min_version
 
 import probeinterp.config as pi_config
+from probeinterp.methods import CNN_METHODS, METHODS, NOISE_FLOOR
+from probeinterp.metrics import ACCURACY_METRICS
 
 min_version("9.0")
 
@@ -8,20 +10,21 @@ min_version("9.0")
 config.update(pi_config.validate_config(config, "config"))
 SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
-MODELS = ["cnn1", "cnn2"]
-METHODS = [*MODELS, "idw", "nearest", "barycentric"]
-POINTS = ["A", "B", "C", "D"]
-ACCURACY_METRICS = ["mse", "lpips", "flip"]
+MODELS = list(CNN_METHODS)
+POINTS = list(pi_config.POINT_NAMES)
 FIGURE_METHODS = ["cnn1", "cnn2", "idw", "nearest"]
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
+# Snakemake lowers a rule's threads to --cores: a timing job asking for more than any machine has gets
+# every core, so nothing is scheduled beside it (workflow.cores cannot be read where no --cores is given).
+WHOLE_MACHINE = 4096
 
 
 wildcard_constraints:
     scene="[A-Za-z0-9_]+",
-    capture_set="probes|points|heldout|grid-[0-9]+",
-    model="cnn1|cnn2",
-    method="cnn1|cnn2|idw|nearest|barycentric",
+    capture_set="probes|points|heldout|points-repeat|heldout-repeat|grid-[0-9]+",
+    model="|".join(MODELS),
+    method="|".join(METHODS),
     width="[0-9]+",
     height="[0-9]+",
 
@@ -91,7 +94,7 @@ def get_final_outputs():
         "results/figures/loss_curves.png",
         "results/tables/loss.csv",
         "results/tables/training_time.csv",
-        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout"]),
+        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "coverage"]),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),

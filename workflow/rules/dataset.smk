@@ -1,5 +1,6 @@
 rule pack_dataset:
-    """Pack a scene's training grid, probe maps, coordinates and IDW weights into one .npz."""
+    """Pack a scene's training grid, probe maps, coordinates and IDW weights into one .npz (the grid less
+    the positions capture dropped as inside geometry, listed in each shard's dropped.json)."""
     input:
         grid=get_grid_shards,
         probes="results/{scene}/probes",

@@ -15,14 +15,18 @@ rule predict:
 
 
 rule evaluate_scene:
-    """MSE, LPIPS and FLIP of every method at a scene's points A-D (paper Tables 3-12)."""
+    """MSE, LPIPS and FLIP of every method at a scene's points A-D (paper Tables 3-12), and the noise
+    floor: the same metrics between the ground truth and an independent second render."""
     input:
         truth="results/{scene}/points",
+        repeat="results/{scene}/points-repeat",
+        triangulation="results/{scene}/triangulation.json",
         predictions=expand("results/{{scene}}/predictions/{method}/{point}.exr", method=METHODS, point=POINTS),
     output:
         **{metric: f"results/{{scene}}/tables/{metric}.csv" for metric in ACCURACY_METRICS},
     params:
         methods=METHODS,
+        noise_floor=NOISE_FLOOR,
     log:
         "results/logs/evaluate/{scene}.log",
     benchmark:
@@ -34,10 +38,12 @@ rule evaluate_scene:
 
 
 rule evaluate_heldout:
-    """The same metrics over a scene's random held-out points: mean and 95 % bootstrap interval."""
+    """The same metrics over a scene's random held-out points: mean and 95 % bootstrap interval, paired
+    differences with IDW, and the noise floor."""
     input:
         unpack(get_all_method_inputs),
         heldout="results/{scene}/heldout",
+        repeat="results/{scene}/heldout-repeat",
     output:
         "results/{scene}/tables/heldout.csv",
     params:
@@ -61,7 +67,7 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout|timing|fps|smoothness",
+        table="mse|lpips|flip|heldout|coverage|timing|fps|smoothness",
     log:
         "results/logs/tables/{table}.log",
     conda:

@@ -14,7 +14,7 @@ rule speed_scene:
         methods=METHODS,
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
         render=config["render"],
-    threads: 2  # the whole machine: timings are taken with nothing else running
+    threads: WHOLE_MACHINE  # timings are taken with nothing else running
     log:
         "results/logs/speed/{scene}.log",
     benchmark:
@@ -68,7 +68,7 @@ rule train_variant:
         summary="results/{scene}/models/variants/{model}_w{width}_h{height}_summary.json",
     params:
         settings=get_variant_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in ("cnn1", "cnn2")},
+        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
     threads: 2
     log:
         "results/logs/train/{scene}/variants/{model}_w{width}_h{height}.log",
@@ -91,7 +91,7 @@ rule evaluate_variant:
     params:
         repeats=config["speed"]["repeats"],
         frames=config["speed"]["loop_frames"],
-    threads: 2
+    threads: WHOLE_MACHINE  # timed alone, as speed_scene
     log:
         "results/logs/evaluate/{scene}/variants/{model}_w{width}_h{height}.log",
     conda:

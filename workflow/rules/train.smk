@@ -8,7 +8,7 @@ rule train:
         summary="results/{scene}/models/{model}_summary.json",
     params:
         settings=get_model_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in ("cnn1", "cnn2")},
+        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
     threads: 2
     resources:
         mem_mb=4000,

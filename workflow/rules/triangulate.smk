@@ -1,9 +1,15 @@
 rule triangulate:
-    """Delaunay triangulation of a scene's probes in x-z."""
+    """Delaunay triangulation of a scene's probes in x-z, and how much of what is evaluated it covers:
+    ROI area, training grid, held-out points and points A-D outside the probes' convex hull, and the
+    positions inside geometry (tested on the loaded Mitsuba scene; capture drops the same ones)."""
     input:
         scene=get_scene_file,
     output:
-        "results/{scene}/triangulation.json",
+        triangulation="results/{scene}/triangulation.json",
+        coverage="results/{scene}/tables/coverage.csv",
+    params:
+        grid_subsample=config["grid_subsample"],
+        heldout=config["heldout"],
     log:
         "results/logs/triangulate/{scene}.log",
     benchmark:

@@ -33,6 +33,10 @@ properties:
       height: {type: integer, minimum: 32, multipleOf: 32, default: 64}
       width: {type: integer, minimum: 64, multipleOf: 64, default: 128}
       spp: {type: integer, minimum: 1, default: 32}
+      evaluation_spp:
+        type: integer
+        minimum: 1
+        description: spp of points A-D and held-out points (default spp); each is rendered twice, and the two renders' difference is the noise floor
       max_depth: {type: integer, minimum: 1, default: 5}
       seed: {type: integer, minimum: 0, default: 0}
   capture:

@@ -11,6 +11,8 @@ with logged(snakemake.log[0]):
     elif metric == "timing":
         write_table(frame, snakemake.output[0], index=["method", "variant", "map_size"], columns="scene",
                     values="total_ms")
+    elif metric == "coverage":
+        write_table(frame, snakemake.output[0], index="scene", columns="set", values="share_outside")
     elif metric in ("fps", "smoothness"):
         value = "fps" if metric == "fps" else "max_excess"
         write_table(frame, snakemake.output[0], index="method", columns="scene", values=value)

@@ -3,13 +3,15 @@ from pathlib import Path
 from probeinterp.config import load_scene
 from probeinterp.evaluate import evaluate_heldout
 from probeinterp.logs import logged
-from probeinterp.methods import load_methods
+from probeinterp.methods import RepeatRender, load_methods
 from probeinterp.tables import write_table
 from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    triangulation = Triangulation.from_json(snakemake.input.triangulation)
     methods = load_methods(snakemake.params.methods, Path(snakemake.input.models[0]).parent, snakemake.input.probes,
-                           Triangulation.from_json(snakemake.input.triangulation))
-    frame = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples)
+                           triangulation)
+    methods[RepeatRender.name] = RepeatRender(snakemake.input.repeat)
+    frame = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples, triangulation)
     write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")

@@ -4,10 +4,12 @@ from probeinterp.config import load_scene
 from probeinterp.evaluate import evaluate_points, metric_table
 from probeinterp.logs import logged
 from probeinterp.tables import write_table
+from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
     folders = {m: Path(snakemake.input.truth).parent / "predictions" / m for m in snakemake.params.methods}
-    frame = evaluate_points(scene, snakemake.input.truth, folders)
+    folders[snakemake.params.noise_floor] = snakemake.input.repeat
+    frame = evaluate_points(scene, snakemake.input.truth, folders, Triangulation.from_json(snakemake.input.triangulation))
     for metric, path in snakemake.output.items():
         write_table(metric_table(frame, metric), path, index="point", columns="method", values=metric)

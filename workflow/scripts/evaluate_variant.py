@@ -5,14 +5,14 @@ from probeinterp.config import load_scene
 from probeinterp.evaluate import evaluate_variant
 from probeinterp.logs import logged
 from probeinterp.methods import CNNMethod
-from probeinterp.render_loop import path_through
+from probeinterp.render_loop import loop_path
 from probeinterp.tables import write_table
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
     points = scene.positions("points")
-    path = path_through([points[p] for p in ("A", "C", "B", "D")], snakemake.params.frames)
+    path = loop_path(points, snakemake.params.frames)
     row = evaluate_variant(scene, CNNMethod.load(snakemake.input.model), snakemake.input.heldout, path,
                            snakemake.params.repeats)
     write_table(pd.DataFrame([row]), snakemake.output[0])

@@ -7,7 +7,7 @@ from probeinterp.capture import PanoramaRenderer
 from probeinterp.config import load_scene
 from probeinterp.logs import logged
 from probeinterp.methods import CNN_METHODS, load_methods
-from probeinterp.render_loop import RealtimeProbe, measure, path_through
+from probeinterp.render_loop import RealtimeProbe, loop_path, measure
 from probeinterp.speed import timing_rows
 from probeinterp.tables import write_table
 from probeinterp.triangulation import Triangulation
@@ -21,7 +21,7 @@ with logged(snakemake.log[0]):
     plain = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation)
     fast = load_methods(CNN_METHODS, models_dir, snakemake.input.probes, triangulation, fast=True)
     points = scene.positions("points")
-    path = path_through([points[p] for p in ("A", "C", "B", "D")], speed["loop_frames"])
+    path = loop_path(points, speed["loop_frames"])
 
     timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
     timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],

@@ -1,0 +1,27 @@
+"""The command line, without Snakemake."""
+import numpy as np
+import yaml
+from PIL import Image
+
+from probeinterp.cli import main
+from probeinterp.panorama import to_ldr, write_exr
+from probeinterp.triangulation import Triangulation
+
+
+def test_predict_png_uses_the_scene_files_exposure(tmp_path):
+    scene_dir, scenes = tmp_path / "results" / "lobby", tmp_path / "scenes"
+    scenes.mkdir()
+    (scenes / "lobby.yaml").write_text(yaml.safe_dump({"exposure": 1.5}))
+    probes = {"P0": [0.0, 0.0], "P1": [4.0, 0.0], "P2": [0.0, 4.0]}
+    Triangulation.build({k: np.array(v) for k, v in probes.items()}).to_json(scene_dir / "triangulation.json")
+    for k, (name, (x, z)) in enumerate(probes.items()):
+        write_exr(scene_dir / "probes" / f"{name}.exr", np.full((8, 16, 3), 0.05 * (k + 1), np.float32), [x, 1, z])
+    assert main(["predict", str(scene_dir), "--method", "nearest", "--at", "3.9", "1", "0.2",
+                 "--out", str(tmp_path / "map.png"), "--scenes-dir", str(scenes)]) == 0
+    png = np.asarray(Image.open(tmp_path / "map.png"))
+    np.testing.assert_array_equal(png, to_ldr(np.full((8, 16, 3), 0.1, np.float32), 1.5))
+    assert not np.array_equal(png, to_ldr(np.full((8, 16, 3), 0.1, np.float32), 0.0))
+    assert main(["predict", str(scene_dir), "--method", "nearest", "--at", "3.9", "1", "0.2",
+                 "--out", str(tmp_path / "dark.png"), "--exposure", "0"]) == 0
+    np.testing.assert_array_equal(np.asarray(Image.open(tmp_path / "dark.png")),
+                                  to_ldr(np.full((8, 16, 3), 0.1, np.float32), 0.0))
