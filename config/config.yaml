@@ -2,7 +2,7 @@
 scenes: [building, room, forest, corridor, city]
 scenes_dir: scenes
 grid_subsample: 2          # every 2nd grid line: about a quarter of each paper grid
-render: {height: 64, width: 128, spp: 64, max_depth: 5, seed: 0}
+render: {height: 64, width: 128, spp: 64, evaluation_spp: 128, max_depth: 5, seed: 0}  # x each scene's spp scales
 capture: {grid_shards: 2}
 heldout: {count: 20, seed: 7}
 training:
@@ -15,7 +15,7 @@ training:
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
 evaluation: {bootstrap_samples: 2000}
 speed:
-  repeats: 1000
+  repeats: 500
   full_size_height: 256
   full_size_repeats: 20
   loop_frames: 48

@@ -23,6 +23,7 @@ geometry:
       colors: [[0.75, 0.7, 0.62]]
 lighting:
   sky: {type: sunsky, sun_direction: [0.45, 0.6, -0.66], turbidity: 3}
+render: {evaluation_spp_scale: 2}  # keeps the evaluation noise floor under 10 % of the best method's MSE
 roi:
   height: 6
   polygons: [[[-400, -400], [400, -400], [400, 400], [-400, 400]]]

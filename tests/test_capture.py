@@ -75,3 +75,28 @@ def test_malformed_xml_is_named(make_scene, tmp_path):
     spec["geometry"] = {"mitsuba_xml": str(bad)}
     with pytest.raises(ConfigError, match="bad.xml"):
         PanoramaRenderer(make_scene(spec), 32, 1, 1)
+
+
+def test_capture_settings_of_every_set():
+    from probeinterp.capture import capture_settings
+
+    render = {"spp": 16, "evaluation_spp": 64, "seed": 3}
+    assert capture_settings("grid-01", render, 2) == {"capture_set": "grid", "shard_index": 1, "shard_count": 2,
+                                                      "spp": 16, "evaluation": False, "seed": 3}
+    assert capture_settings("probes", render, 2)["spp"] == 16
+    truth, repeat = capture_settings("heldout", render, 2), capture_settings("heldout-repeat", render, 2)
+    assert truth["capture_set"] == repeat["capture_set"] == "heldout" and truth["spp"] == repeat["spp"] == 64
+    assert truth["evaluation"] and truth["seed"] != repeat["seed"]  # an independent second render
+    assert capture_settings("points", {"spp": 16, "seed": 0}, 2)["spp"] == 16  # evaluation_spp defaults to spp
+    with pytest.raises(ValueError, match="grid-00-repeat"):
+        capture_settings("grid-00-repeat", render, 2)
+
+
+def test_evaluation_points_use_the_scenes_evaluation_spp_scale(make_scene):
+    spec = base_scene_spec()
+    spec["render"] = {"spp_scale": 2, "evaluation_spp_scale": 8}
+    scene = make_scene(spec)
+    assert PanoramaRenderer(scene, 32, 4, 1).spp == 8
+    assert PanoramaRenderer(scene, 32, 4, 1, evaluation=True).spp == 32
+    del spec["render"]["evaluation_spp_scale"]
+    assert PanoramaRenderer(make_scene(spec, name="other"), 32, 4, 1, evaluation=True).spp == 8

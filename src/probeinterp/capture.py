@@ -46,12 +46,17 @@ FATAL_SETS = ("probes", "points")  # sets whose positions cannot be left out
 class PanoramaRenderer:
     """Renders panoramas of one scene at any position, compiling the kernel once."""
 
-    def __init__(self, scene: Scene, height: int, spp: int, max_depth: int, threads: int | None = None):
+    def __init__(self, scene: Scene, height: int, spp: int, max_depth: int, threads: int | None = None,
+                 evaluation: bool = False):
+        """`spp` is multiplied by the scene's `render.spp_scale`, or for evaluation points (`evaluation`) by
+        its `render.evaluation_spp_scale` where it sets one: noisy scenes need more samples a pixel."""
         self.mi, self.dr = mitsuba(threads)
         self.scene = load_mitsuba_scene(self.mi, scene, max_depth)
         self.integrator = self.scene.integrator()
         self.height, self.width = height, 2 * height
-        self.spp = max(1, round(spp * scene.spec.get("render", {}).get("spp_scale", 1)))
+        render = scene.spec.get("render", {})
+        scale = render.get("evaluation_spp_scale", render.get("spp_scale", 1)) if evaluation else render.get("spp_scale", 1)
+        self.spp = max(1, round(spp * scale))
 
     def contacts(self, positions: dict[str, np.ndarray]) -> dict[str, dict]:
         """The positions inside or touching this scene's geometry, each with what the rays found."""
@@ -163,7 +168,8 @@ def scene_contacts(scene: Scene, capture_sets=("probes", "points", "grid", "held
 
 
 def capture(scene: Scene, capture_set: str, out_dir: str | Path, *, height: int, spp: int, max_depth: int,
-            seed: int = 0, shard_index: int = 0, shard_count: int = 1, threads: int | None = None) -> dict:
+            seed: int = 0, shard_index: int = 0, shard_count: int = 1, threads: int | None = None,
+            evaluation: bool = False) -> dict:
     """Render one capture set (or one shard of it) into `out_dir/<name>.exr`.
 
     Positions inside or touching geometry stop the capture of probes and points A-D (ConfigError); in the
@@ -175,7 +181,7 @@ def capture(scene: Scene, capture_set: str, out_dir: str | Path, *, height: int,
     positions = scene.positions(capture_set)
     names = shard(sorted(positions), shard_index, shard_count)
     started = time.perf_counter()
-    renderer = PanoramaRenderer(scene, height, spp, max_depth, threads)
+    renderer = PanoramaRenderer(scene, height, spp, max_depth, threads, evaluation)
     contacts = renderer.contacts({n: positions[n] for n in names})
     check_contacts(scene, capture_set, contacts)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -263,7 +269,8 @@ def capture_settings(capture_set: str, render: dict, grid_shards: int) -> dict:
     """What one capture job renders: `capture_set` is probes, points, heldout, grid-NN (one training-grid
     shard) or points-repeat / heldout-repeat, the evaluation points rendered again with an independent seed
     (their difference to the ground truth is the noise floor). Evaluation points get `render.evaluation_spp`
-    (default: `render.spp`), so that their noise floor lies well below the differences being compared."""
+    (default: `render.spp`) times the scene's `render.evaluation_spp_scale` (default: its `spp_scale`), so
+    that their noise floor lies well below the differences being compared."""
     name, repeat = capture_set.removesuffix(REPEAT_SUFFIX), capture_set.endswith(REPEAT_SUFFIX)
     evaluation = name in EVALUATION_SETS
     if repeat and not evaluation:
@@ -272,5 +279,6 @@ def capture_settings(capture_set: str, render: dict, grid_shards: int) -> dict:
     return {"capture_set": kind, "shard_index": int(shard_index) if shard_index else 0,
             "shard_count": grid_shards if shard_index else 1,
             "spp": render.get("evaluation_spp", render["spp"]) if evaluation else render["spp"],
+            "evaluation": evaluation,
             # a different base seed gives every position other random numbers (seeds are per position)
             "seed": render["seed"] + 1 if repeat else render["seed"]}

@@ -1,6 +1,7 @@
 """Evaluation at points A-D (paper Tables 3-12) and over each scene's random held-out points."""
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +15,7 @@ from .metrics import ACCURACY_METRICS, Lpips, bootstrap_mean, flip_map, mse
 from .panorama import read_exr, to_ldr, write_exr
 from .triangulation import Triangulation
 
+log = logging.getLogger(__name__)
 BASELINE = "idw"  # the paper's interpolated reflection probes: what every method is compared with
 
 
@@ -85,6 +87,17 @@ def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None
             "points_better": int(((diff < 0) & beyond).sum()), "points_worse": int(((diff > 0) & beyond).sum())}
 
 
+def warn_if_noisy(scene: Scene, frame: pd.DataFrame, share: float = 0.1) -> None:
+    """Warn where the ground truth's noise floor is not well below the best method's held-out MSE."""
+    means = frame.groupby("method")["mse"].mean()
+    if NOISE_FLOOR in means and len(means) > 1:
+        best = means.drop(NOISE_FLOOR).min()
+        if means[NOISE_FLOOR] > share * best:
+            log.warning("%s: the noise floor (held-out MSE %.1f between two renders) is above %d %% of the best "
+                        "method's MSE (%.1f): raise render.evaluation_spp or the scene's "
+                        "render.evaluation_spp_scale", scene.path, means[NOISE_FLOOR], 100 * share, best)
+
+
 def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int,
                      triangulation: Triangulation) -> pd.DataFrame:
     """Per method and metric over the held-out points: the mean with its 95 % bootstrap interval and the
@@ -93,6 +106,7 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
     positions = np.array(list(captured_positions(scene, "heldout", [heldout_dir]).values())).reshape(-1, 3)
     outside = int((~triangulation.contains(positions[:, [0, 2]])).sum())
+    warn_if_noisy(scene, frame)
     rows = []
     for metric in ACCURACY_METRICS:
         values = frame.pivot(index="point", columns="method", values=metric)

@@ -69,7 +69,7 @@ rule train_variant:
     params:
         settings=get_variant_settings,
         training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
-    threads: 2
+    threads: 1  # as rule train
     log:
         "results/logs/train/{scene}/variants/{model}_w{width}_h{height}.log",
     benchmark:

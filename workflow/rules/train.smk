@@ -9,7 +9,7 @@ rule train:
     params:
         settings=get_model_settings,
         training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
-    threads: 2
+    threads: 1  # two 1-thread trainings at once: 1.5x the samples/s of one 2-thread training on 2 cores
     resources:
         mem_mb=4000,
     log:

@@ -125,6 +125,7 @@ properties:
     properties:
       max_depth: {type: integer, minimum: 1}
       spp_scale: {type: number, exclusiveMinimum: 0, default: 1, description: multiplies the config's spp (noisy indoor scenes)}
+      evaluation_spp_scale: {type: number, exclusiveMinimum: 0, description: "multiplies render.evaluation_spp for points A-D and held-out points (default: spp_scale)"}
   models:
     type: object
     additionalProperties: false
