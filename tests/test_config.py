@@ -118,15 +118,13 @@ def test_grid_subsample_keeps_every_kth_line(make_scene, mini_config):
 
 
 def test_geometry_does_not_depend_on_the_config(make_scene, mini_config):
-    from probeinterp.scenegen import placed_objects
-
     spec = base_scene_spec()
     spec["points"]["B"] = [4.5, 6.5]
     spec["geometry"]["objects"] = [{"shape": "cube", "placement": "scatter", "count": 20,
                                     "region": [[0, 0], [10, 10]], "size": {"x": [0.2, 0.4], "y": [2, 3], "z": [0.2, 0.4]},
                                     "clearance": 0.05}]
-    one = placed_objects(make_scene(spec))
-    two = placed_objects(make_scene(spec, config=dict(mini_config, grid_subsample=2)))
+    one = make_scene(spec).objects
+    two = make_scene(spec, config=dict(mini_config, grid_subsample=2)).objects
     assert len(one) > 0 and [o.center.tolist() for o in one] == [o.center.tolist() for o in two]
 
 
@@ -184,15 +182,15 @@ def test_config_does_not_import_scenegen():
     assert "scenegen" not in open(config_module.__file__).read()
 
 
-def test_placement_is_the_same_through_scenegen_and_config(make_scene):
-    from probeinterp.scenegen import free_space, placed_objects
+def test_heldout_points_lie_in_free_space_and_object_centres_do_not(make_scene):
+    from probeinterp.placement import free_space
 
     spec = base_scene_spec()
     spec["geometry"]["objects"] = [{"shape": "cube", "placement": "scatter", "count": 30, "region": [[0, 0], [10, 10]],
                                     "size": {"x": [0.2, 0.4], "y": [2, 3], "z": [0.2, 0.4]}, "clearance": 0.05}]
     scene = make_scene(spec)
-    assert placed_objects(scene) is scene.objects and len(scene.objects) > 10
+    assert len(scene.objects) > 10
     held = np.array(list(scene.heldout.values()))
-    assert free_space(scene, held).all()
+    assert free_space(scene.objects, held, scene.height).all()
     inside = np.array([o.center for o in scene.objects])
-    assert not free_space(scene, inside).any()
+    assert not free_space(scene.objects, inside, scene.height).any()

@@ -8,8 +8,6 @@ from __future__ import annotations
 import numpy as np
 
 from .config import ConfigError, Scene
-from .placement import Placed
-from .placement import free_space as placement_free_space
 
 
 def _material(color, emission=None) -> dict:
@@ -58,20 +56,8 @@ def _primitive(mi, shape: str, base_xz, elevation: float, size, material: dict) 
         to_world = (mi.ScalarTransform4f().translate([x, elevation, z]).rotate([1, 0, 0], -90)
                     .scale([radius, radius, sy]))
         return {"type": "cylinder", "to_world": to_world, **material}
-    radius = sy / 2  # placed_objects made the extents of a sphere equal
+    radius = sy / 2  # placement made the extents of a sphere equal
     return {"type": "sphere", "center": [x, elevation + radius, z], "radius": radius, **material}
-
-
-def placed_objects(scene: Scene) -> list[Placed]:
-    """Every procedural object of the scene, seeded (see `placement.place_objects`): never over a probe,
-    an evaluation point or a point of the scene's full training grid, so the geometry is the same whatever
-    grid_subsample a config uses."""
-    return scene.objects
-
-
-def free_space(scene: Scene, xz: np.ndarray) -> np.ndarray:
-    """Which positions are not inside a procedural object at the scene's height."""
-    return placement_free_space(scene.objects, xz, scene.height)
 
 
 def _lighting(mi, lighting: dict) -> dict:
@@ -102,7 +88,7 @@ def scene_dict(mi, scene: Scene, max_depth: int) -> dict:
                                 geometry["ground"]["color"])
     if "enclosure" in geometry:
         items.update(_enclosure(mi, geometry["enclosure"]))
-    for k, obj in enumerate(placed_objects(scene)):
+    for k, obj in enumerate(scene.objects):
         items[f"object{k:04d}"] = _primitive(mi, obj.shape, obj.center, obj.elevation, obj.size,
                                              _material(obj.color, obj.emission))
     items.update(_lighting(mi, scene.spec["lighting"]))
