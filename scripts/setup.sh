@@ -4,8 +4,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-have_llvm() { ls /usr/lib/*/libLLVM.so.1[7-9]* /usr/lib/*/libLLVM-1[7-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* \
-                 /usr/lib/llvm-1[7-9]/lib/libLLVM*.so* >/dev/null 2>&1; }
+# any one of these is enough (`ls` of all of them fails as soon as one pattern matches nothing)
+have_llvm() {
+  local lib
+  for lib in /usr/lib/*/libLLVM.so.1[7-9]* /usr/lib/*/libLLVM-1[7-9]*.so* /usr/lib/*/libLLVM.so.2[0-9]* \
+             /usr/lib/llvm-1[7-9]/lib/libLLVM*.so*; do
+    [ -e "$lib" ] && return 0
+  done
+  return 1
+}
 if ! have_llvm; then
   if [ "$(id -u)" = 0 ]; then SUDO=""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then SUDO="sudo"; else
     echo "setup: Mitsuba's llvm_ad_rgb variant needs libLLVM >= 17, and I cannot install it without root." >&2

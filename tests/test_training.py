@@ -143,3 +143,38 @@ def test_a_smaller_map_variant_trains(dataset, tmp_path):
     train("cnn1", dataset, tmp_path / "v.pt", width=8, fc_out=32, batch_size=5, epochs=2, lr=1e-3, height=32,
           progress=False)
     assert CNNMethod.load(tmp_path / "v.pt").predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
+
+
+def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitude_roll():
+    from probeinterp.models import LongitudeWrap
+
+    torch.manual_seed(0)
+    x = torch.rand(2, 3, 32, 64)
+    wrapped = LongitudeWrap()(x)
+    assert wrapped.shape == (2, 3, 34, 66)
+    torch.testing.assert_close(wrapped[..., 1:-1, 0], x[..., -1])  # left pad = the right edge
+    assert (wrapped[..., 0, :] == 0).all() and (wrapped[..., -1, :] == 0).all()  # no wrap over the poles
+    probes, weights = torch.rand(2, 3, 3, 32, 64), torch.rand(2, 3)
+    for padding, equivariant in (("circular", True), ("zeros", False)):
+        model = build_model("cnn2", 32, width=8, fc_out=64, padding=padding).eval()
+        rolled = probes.roll(32, dims=-1)  # by one cell of the 1 x 2 base grid, so every max-pool commutes
+        with torch.inference_mode():
+            out, out_rolled = model(probes, weights), model(rolled, weights)
+        assert out.std() > 0
+        assert torch.allclose(out_rolled, out.roll(32, dims=-1), atol=1e-6) == equivariant, padding
+
+
+def test_circular_padding_survives_batch_norm_folding_and_a_round_trip_through_a_model_file(dataset, tmp_path):
+    from probeinterp.methods import CNNMethod
+    from probeinterp.speed import optimise_for_inference
+    from probeinterp.train import train
+
+    train("cnn1", dataset, tmp_path / "cnn1.pt", width=8, fc_out=64, batch_size=5, epochs=2, lr=1e-3,
+          padding="circular", progress=False)
+    method = CNNMethod.load(tmp_path / "cnn1.pt")
+    assert method.settings["padding"] == "circular"
+    inputs = method.prepare([3.0, 1.0, 4.0])
+    with torch.inference_mode():
+        reference = method.model(*inputs)
+        folded, _ = optimise_for_inference(method.model, bf16=False)
+        torch.testing.assert_close(folded(*inputs), reference, rtol=1e-4, atol=1e-5)

@@ -85,7 +85,7 @@ class CNNMethod:
         self.settings = settings
         self.device = torch.device(device)
         self.model = build_model(self.name, settings["height"], settings["width"], settings["fc_out"],
-                                 settings["in_features"]).to(self.device)
+                                 settings["in_features"], settings.get("padding", "zeros")).to(self.device)
         if saved["state_dict"] is not None:
             self.model.load_state_dict(saved["state_dict"])
         self.model.eval()

@@ -9,6 +9,25 @@ import torch
 from torch import nn
 
 STAGES = 5  # x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
+PADDINGS = ("zeros", "circular")  # how 3x3 convolutions pad across the longitude seam
+
+
+class LongitudeWrap(nn.Module):
+    """Pads a latlong feature map by one pixel: circularly in longitude (the left and right edges are
+    neighbours on the sphere) and with zeros in latitude. A declared deviation from the paper's zero
+    padding, chosen by `padding="circular"`."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return nn.functional.pad(nn.functional.pad(x, (1, 1, 0, 0), mode="circular"), (0, 0, 1, 1))
+
+
+def _conv3x3(channels: int, out: int, padding: str) -> list[nn.Module]:
+    """A 3x3 convolution that keeps the map size, padded as `padding` says (see PADDINGS)."""
+    if padding not in PADDINGS:
+        raise ValueError(f"unknown padding '{padding}' (one of {PADDINGS})")
+    if padding == "zeros":
+        return [nn.Conv2d(channels, out, 3, padding=1)]
+    return [LongitudeWrap(), nn.Conv2d(channels, out, 3, padding=0)]
 
 
 def _fc_stack(in_features: int, out_features: int) -> nn.Sequential:
@@ -34,7 +53,7 @@ class CNN1(nn.Module):
     convolutions with batch norm and ReLU and a x2 upsampling after every third. The last convolution
     maps to RGB with a ReLU and no batch norm (normalising the output image would fight the target)."""
 
-    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384):
+    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros"):
         super().__init__()
         self.base = _base_grid(height, fc_out)
         self.fc = _fc_stack(in_features, fc_out)
@@ -43,7 +62,7 @@ class CNN1(nn.Module):
         for k in range(16):
             last = k == 15
             out = 3 if last else width
-            layers.append(nn.Conv2d(channels, out, 3, padding=1, padding_mode="zeros"))
+            layers += _conv3x3(channels, out, padding)
             layers += [nn.ReLU(inplace=True)] if last else [nn.BatchNorm2d(out), nn.ReLU(inplace=True)]
             if k % 3 == 2:
                 layers.append(nn.Upsample(scale_factor=2, mode="nearest"))
@@ -59,27 +78,27 @@ class CNN2(nn.Module):
     max-pooling applied to each probe; the weights through 4 FC layers and 5 convolutions; a decoder of 7
     convolutions with a x2 upsampling after each but the last two. ReLU after every layer."""
 
-    def __init__(self, height: int, width: int = 48, fc_out: int = 384):
+    def __init__(self, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros"):
         super().__init__()
         self.base = _base_grid(height, fc_out)
         encoder: list[nn.Module] = []
         channels = 3
         for _ in range(STAGES):
-            encoder += [nn.Conv2d(channels, width, 3, padding=1), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
+            encoder += [*_conv3x3(channels, width, padding), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
             channels = width
         self.encoder = nn.Sequential(*encoder)
         self.weights_fc = _fc_stack(3, fc_out)
         weight_convs: list[nn.Module] = []
         channels = self.base[0]
         for _ in range(5):
-            weight_convs += [nn.Conv2d(channels, width, 3, padding=1), nn.ReLU(inplace=True)]
+            weight_convs += [*_conv3x3(channels, width, padding), nn.ReLU(inplace=True)]
             channels = width
         self.weights_conv = nn.Sequential(*weight_convs)
         decoder: list[nn.Module] = []
         channels = 4 * width
         for k in range(7):
             out = 3 if k == 6 else width
-            decoder += [nn.Conv2d(channels, out, 3, padding=1), nn.ReLU(inplace=True)]
+            decoder += [*_conv3x3(channels, out, padding), nn.ReLU(inplace=True)]
             if k < 5:
                 decoder.append(nn.Upsample(scale_factor=2, mode="nearest"))
             channels = out
@@ -97,12 +116,13 @@ class CNN2(nn.Module):
 MODELS = ("cnn1", "cnn2")
 
 
-def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2) -> nn.Module:
+def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2,
+                padding: str = "zeros") -> nn.Module:
     """The factory the training rule, the checkpoints and the benchmarks all use."""
     if name == "cnn1":
-        return CNN1(in_features, height, width, fc_out)
+        return CNN1(in_features, height, width, fc_out, padding)
     if name == "cnn2":
-        return CNN2(height, width, fc_out)
+        return CNN2(height, width, fc_out, padding)
     raise ValueError(f"unknown model '{name}' (one of {MODELS})")
 
 

@@ -77,12 +77,13 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
           batch_size: int, epochs: int, lr: float, seed: int = 0, device: str = "auto", threads: int | None = None,
           checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "",
           height: int | None = None, history_path: str | Path | None = None,
-          summary_path: str | Path | None = None, progress: bool = True) -> dict:
+          summary_path: str | Path | None = None, progress: bool = True, padding: str = "zeros") -> dict:
     """Train one model on one scene's packed dataset; write weights + metadata to `out_path`.
 
     A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
     call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
-    `max_loss` (reported scale), stops training with TrainingError. `mixed_precision` runs the forward
+    `max_loss` (reported scale), stops training with TrainingError. `padding` is how convolutions pad
+    across the longitude seam (models.PADDINGS; the paper's zeros by default). `mixed_precision` runs the forward
     pass under bf16 autocast (weights, optimiser and loss stay fp32): about 3x the samples/s on a CPU
     with bf16 units (python -m probeinterp.bench).
     """
@@ -100,8 +101,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     height = data.targets.shape[2]
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
                 "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1],
-                "mixed_precision": mixed_precision}
-    model = build_model(model_name, height, width, fc_out, data.coords.shape[1]).to(dev)
+                "mixed_precision": mixed_precision, "padding": padding}
+    model = build_model(model_name, height, width, fc_out, data.coords.shape[1], padding).to(dev)
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr)
     batches = Batches(data, model_name, dev)

@@ -61,6 +61,10 @@ properties:
       device: {enum: [auto, cpu, cuda], default: auto}
       seed: {type: integer, minimum: 0, default: 0}
       mixed_precision: {type: boolean, default: true, description: bf16 autocast in the forward pass (about 3x faster on CPU)}
+      longitude_padding:
+        enum: [zeros, circular]
+        default: zeros
+        description: how the CNNs' convolutions pad across the longitude seam (zeros as in the paper; circular is a declared deviation)
       checkpoint_every: {type: integer, minimum: 1, default: 10, description: epochs between checkpoints}
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}

@@ -14,6 +14,7 @@ with logged(snakemake.log[0]):
         checkpoint_every=training["checkpoint_every"],
         max_loss=training["max_loss"],
         mixed_precision=training["mixed_precision"],
+        padding=training["longitude_padding"],
         height=int(snakemake.wildcards.get("height", 0)) or None,
         scene=snakemake.wildcards.scene,
         history_path=snakemake.output.history,
