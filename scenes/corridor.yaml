@@ -55,7 +55,7 @@ lighting:
     - {position: [8.7, 2.5, -10.7], intensity: [2.5, 2.8, 3.1]}
     - {position: [8.7, 2.5, -16.9], intensity: [2.5, 2.8, 3.1]}
     - {position: [8.7, 2.5, -23.1], intensity: [2.5, 2.8, 3.1]}
-render: {spp_scale: 4, evaluation_spp_scale: 8}  # light strips: the noisiest ground truth
+render: {spp_scale: 4, evaluation_spp_scale: 4}  # light strips: the noisiest ground truth
 roi:
   height: 1.2
   polygons: [[[5.7, -1.9], [11.7, -1.9], [11.7, -28.9], [5.7, -28.9]]]

@@ -61,7 +61,7 @@ lighting:
     - {position: [-2, 3.0, 16], intensity: [11, 9, 6]}
     - {position: [4, 3.0, 20], intensity: [8, 6.5, 4]}
     - {position: [1, 3.0, 13], intensity: [10, 8, 5.5]}
-render: {spp_scale: 4}            # indoor light bounces a lot: more samples for a clean ground truth
+render: {spp_scale: 4, evaluation_spp_scale: 2}  # indoor light bounces a lot: more samples for a clean ground truth
 roi:
   height: 1.3
   polygons: [[[-5, 6], [7, 6], [7, 23], [-5, 23]]]
