@@ -146,14 +146,14 @@ def test_a_smaller_map_variant_trains(dataset, tmp_path):
 
 
 def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitude_roll():
-    from probeinterp.models import LongitudeWrap
+    from probeinterp.models import LongitudeWrap, _conv3x3
 
     torch.manual_seed(0)
     x = torch.rand(2, 3, 32, 64)
     wrapped = LongitudeWrap()(x)
-    assert wrapped.shape == (2, 3, 34, 66)
-    torch.testing.assert_close(wrapped[..., 1:-1, 0], x[..., -1])  # left pad = the right edge
-    assert (wrapped[..., 0, :] == 0).all() and (wrapped[..., -1, :] == 0).all()  # no wrap over the poles
+    assert wrapped.shape == (2, 3, 32, 66)  # latitude is zero-padded by the convolution itself
+    torch.testing.assert_close(wrapped[..., 0], x[..., -1])  # left pad = the right edge
+    torch.testing.assert_close(wrapped[..., -1], x[..., 0])
     probes, weights = torch.rand(2, 3, 3, 32, 64), torch.rand(2, 3)
     for padding, equivariant in (("circular", True), ("zeros", False)):
         model = build_model("cnn2", 32, width=8, fc_out=64, padding=padding).eval()
@@ -162,6 +162,12 @@ def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitud
             out, out_rolled = model(probes, weights), model(rolled, weights)
         assert out.std() > 0
         assert torch.allclose(out_rolled, out.roll(32, dims=-1), atol=1e-6) == equivariant, padding
+    conv = torch.nn.Sequential(*_conv3x3(3, 4, "circular"))
+    bottom_row = torch.zeros(1, 3, 32, 64)
+    bottom_row[..., -1, :] = 1.0
+    with torch.inference_mode():
+        change = conv(bottom_row) - conv(torch.zeros(1, 3, 32, 64))
+    assert change[..., -2:, :].abs().sum() > 0 and (change[..., :-2, :] == 0).all()  # no wrap over the poles
 
 
 def test_circular_padding_survives_batch_norm_folding_and_a_round_trip_through_a_model_file(dataset, tmp_path):

@@ -13,12 +13,12 @@ PADDINGS = ("zeros", "circular")  # how 3x3 convolutions pad across the longitud
 
 
 class LongitudeWrap(nn.Module):
-    """Pads a latlong feature map by one pixel: circularly in longitude (the left and right edges are
-    neighbours on the sphere) and with zeros in latitude. A declared deviation from the paper's zero
-    padding, chosen by `padding="circular"`."""
+    """Pads a latlong feature map by one column on each side, circularly (the left and right edges are
+    neighbours on the sphere); the convolution after it pads latitude with zeros. A declared deviation
+    from the paper's zero padding, chosen by `padding="circular"`."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return nn.functional.pad(nn.functional.pad(x, (1, 1, 0, 0), mode="circular"), (0, 0, 1, 1))
+        return nn.functional.pad(x, (1, 1, 0, 0), mode="circular")
 
 
 def _conv3x3(channels: int, out: int, padding: str) -> list[nn.Module]:
@@ -27,7 +27,7 @@ def _conv3x3(channels: int, out: int, padding: str) -> list[nn.Module]:
         raise ValueError(f"unknown padding '{padding}' (one of {PADDINGS})")
     if padding == "zeros":
         return [nn.Conv2d(channels, out, 3, padding=1)]
-    return [LongitudeWrap(), nn.Conv2d(channels, out, 3, padding=0)]
+    return [LongitudeWrap(), nn.Conv2d(channels, out, 3, padding=(1, 0))]
 
 
 def _fc_stack(in_features: int, out_features: int) -> nn.Sequential:
