@@ -18,7 +18,7 @@ class LongitudeWrap(nn.Module):
     from the paper's zero padding, chosen by `padding="circular"`."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return nn.functional.pad(x, (1, 1, 0, 0), mode="circular")
+        return torch.cat([x[..., -1:], x, x[..., :1]], dim=-1)
 
 
 def _conv3x3(channels: int, out: int, padding: str) -> list[nn.Module]:
