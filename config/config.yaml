@@ -13,6 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
+  cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, gradient_weight: 0.5}
 evaluation: {bootstrap_samples: 2000}
 speed:
   repeats: 500

@@ -13,6 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
   cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
+  cnn3: {width: 4, batch_size: 8, epochs: 2, lr: 0.002, gradient_weight: 0.5}
 evaluation: {bootstrap_samples: 200}
 speed:
   {repeats: 20, full_size_height: 64, full_size_repeats: 5, loop_frames: 12, frame_size: 32,

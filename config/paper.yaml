@@ -14,6 +14,7 @@ training:
   mixed_precision: true
   cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
   cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
+  cnn3: {width: 24, batch_size: 16, epochs: 2048, lr: 0.001, gradient_weight: 0.5}
 evaluation: {bootstrap_samples: 10000}
 speed:
   {repeats: 1000, full_size_height: 256, full_size_repeats: 1000, loop_frames: 300, frame_size: 256,

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from .atomic import write_text
 from .backend import mitsuba
 from .config import ConfigError, Scene
-from .panorama import read_exr, write_exr
+from .panorama import pixel_directions, read_exr, read_geometry, write_exr
 from .scenegen import load_mitsuba_scene
 
 log = logging.getLogger(__name__)
@@ -41,6 +41,7 @@ INSIDE_BACKFACE_SHARE = 0.5
 INSIDE_CLEARANCE = 0.01
 DROPPED_FILE = "dropped.json"
 FATAL_SETS = ("probes", "points")  # sets whose positions cannot be left out
+GEOMETRY_SETS = ("probes",)  # sets whose panoramas also store depth and normals (for reprojection)
 
 
 class PanoramaRenderer:
@@ -80,6 +81,21 @@ class PanoramaRenderer:
         dr.eval(radiance)  # one kernel for all three channels (reading .x first would trace it three times)
         samples = np.stack([np.asarray(radiance.x), np.asarray(radiance.y), np.asarray(radiance.z)], -1)
         return samples.reshape(self.height, self.width, self.spp, 3).mean(axis=2)
+
+    def geometry(self, position) -> tuple[np.ndarray, np.ndarray]:
+        """(radial depth (h, w), +inf where the ray escapes; unit geometric normals (h, w, 3), zero there)
+        of the first surface along one ray through each pixel centre. One ray, not an average over the
+        jittered samples: an average mixes foreground and background into floating depths at silhouettes."""
+        mi, dr = self.mi, self.dr
+        directions = pixel_directions(self.height, self.width).reshape(-1, 3)
+        d = mi.Vector3f(*[mi.Float(np.ascontiguousarray(directions[:, k], dtype=np.float32)) for k in range(3)])
+        origin = dr.opaque(mi.Point3f, [float(v) for v in position])
+        si = self.scene.ray_intersect(mi.Ray3f(origin, d))
+        dr.eval(si.t, si.n)
+        hit = np.asarray(si.is_valid())
+        depth = np.where(hit, np.asarray(si.t), np.inf).astype(np.float32)
+        normals = np.stack([np.asarray(si.n.x), np.asarray(si.n.y), np.asarray(si.n.z)], -1) * hit[:, None]
+        return depth.reshape(self.height, self.width), normals.reshape(self.height, self.width, 3)
 
 
 def shard(names: list[str], index: int, count: int) -> list[str]:
@@ -191,14 +207,16 @@ def capture(scene: Scene, capture_set: str, out_dir: str | Path, *, height: int,
         if (out_dir / f"{name}.exr").exists():
             log.warning("removing %s: %s is inside or touching geometry", out_dir / f"{name}.exr", name)
             (out_dir / f"{name}.exr").unlink()
-    todo = [n for n in names if n not in contacts and not _is_valid(out_dir / f"{n}.exr")]
+    todo = [n for n in names if n not in contacts
+            and not _is_valid(out_dir / f"{n}.exr", with_geometry=capture_set in GEOMETRY_SETS)]
     setup = time.perf_counter() - started
     timings = []
     for name in tqdm(todo, desc=f"{scene.name}/{capture_set}", unit="pano"):
         t0 = time.perf_counter()
         # a per-position seed keeps a panorama identical however the set is sharded
         rgb = renderer.render(positions[name], seed=(seed * 1_000_003 + zlib.crc32(name.encode())) % 2**32)
-        write_exr(out_dir / f"{name}.exr", rgb, positions[name])
+        geometry = renderer.geometry(positions[name]) if capture_set in GEOMETRY_SETS else (None, None)
+        write_exr(out_dir / f"{name}.exr", rgb, positions[name], *geometry)
         timings.append(time.perf_counter() - t0)
     stats = {"scene": scene.name, "set": capture_set, "rendered": len(todo),
              "kept": len(names) - len(todo) - len(contacts), "dropped": sorted(contacts),
@@ -250,11 +268,13 @@ def captured_positions(scene: Scene, capture_set: str, capture_dirs) -> dict[str
     return {name: p for name, p in scene.positions(capture_set).items() if name not in dropped}
 
 
-def _is_valid(path: Path) -> bool:
+def _is_valid(path: Path, with_geometry: bool = False) -> bool:
     if not path.exists():
         return False
     try:
         read_exr(path)
+        if with_geometry:
+            read_geometry(path)
         return True
     except ValueError:
         log.warning("re-rendering unreadable %s", path)

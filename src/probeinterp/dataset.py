@@ -168,3 +168,26 @@ class TrainingSet:
                                                    data["probe_triangles"]),
                        encoding=str(data["encoding"]), exposure=float(data["exposure"]),
                        normalisation=Normalisation.from_dict(json.loads(str(data["normalisation"]))))
+
+
+def pack_reprojected(dataset_path: str | Path, probes_dir: str | Path, triangulation: Triangulation,
+                     out_path: str | Path) -> dict:
+    """CNN3's inputs for every training sample of a packed dataset: the warp of its triangle's probes to
+    its position (reproject.features), stored as uint8 for the LDR encoding and float16 otherwise, with the
+    probes' geometry that the model file keeps so that it can predict anywhere."""
+    from .reproject import Reprojection, features
+
+    with np.load(dataset_path) as data:
+        positions, encoding, exposure = data["positions"], str(data["encoding"]), float(data["exposure"])
+        names = data["names"]
+    method = Reprojection.from_files(probes_dir, triangulation)
+    stored = []
+    for position in tqdm(positions, desc="reproject", unit="pano"):
+        unit = features(method.warp(method.prepare(position)), exposure, encoding)
+        stored.append(np.round(unit * 255).astype(np.uint8) if encoding == "ldr" else unit.astype(np.float16))
+    geometry = method.geometry
+    with atomic_path(Path(out_path)) as tmp:
+        np.savez(tmp, features=np.stack(stored), names=names, encoding=np.array(encoding),
+                 **geometry.arrays())
+    return {"samples": len(stored), "channels": stored[0].shape[0] if stored else 0,
+            "bytes": Path(out_path).stat().st_size}

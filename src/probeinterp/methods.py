@@ -13,12 +13,14 @@ import torch
 from .dataset import Normalisation, decode, to_unit
 from .models import MODELS, build_model
 from .panorama import read_exr, to_ldr
+from .reproject import NAME as REPROJECT
+from .reproject import ProbeGeometry, Reprojection, features
 from .speed import optimise_for_inference
 from .triangulation import Triangulation
 
 PROBE_METHODS = ("idw", "barycentric", "nearest")
 CNN_METHODS = MODELS
-METHODS = CNN_METHODS + PROBE_METHODS
+METHODS = CNN_METHODS + (REPROJECT,) + PROBE_METHODS
 NOISE_FLOOR = "noise_floor"  # not a method: a second render of the truth, scored like one (RepeatRender)
 
 
@@ -74,7 +76,8 @@ class ProbeBlend:
 
 
 class CNNMethod:
-    """A trained CNN1 or CNN2, loaded from its .pt file with everything needed to predict."""
+    """A trained CNN1, CNN2 or CNN3, loaded from its .pt file with everything needed to predict (CNN3's
+    file keeps the probes' geometry, and its inputs are the reprojection's features)."""
 
     def __init__(self, saved: dict, device: str = "cpu", fast: bool = False, bf16: bool | None = None):
         """`saved`: the contents of a model file. `fast`: the inference-optimised network (batch norm
@@ -94,6 +97,8 @@ class CNNMethod:
         self.normalisation = Normalisation.from_dict(saved["normalisation"])
         self.triangulation = Triangulation.from_dict(saved["triangulation"])
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
+        self.reprojection = (Reprojection(ProbeGeometry(**saved["geometry"]), self.triangulation)
+                             if self.name == "cnn3" else None)
         if fast:
             check = (self.prepare(self.check_positions()), self.to_images)
             self.model, self.dtype = optimise_for_inference(self.model, check, bf16)
@@ -126,7 +131,9 @@ class CNNMethod:
         timing only (time does not depend on weight or pixel values); never for accuracy."""
         torch.manual_seed(seed)
         maps = torch.randint(0, 256, (len(self.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
-        saved = dict(self.saved, state_dict=None, settings=dict(self.settings, height=height), probe_maps=maps)
+        geometry = self.reprojection.resized(height, seed).geometry.arrays() if self.reprojection else None
+        saved = dict(self.saved, state_dict=None, settings=dict(self.settings, height=height), probe_maps=maps,
+                     geometry=geometry)
         return CNNMethod(saved, str(self.device), self.fast, bf16=self.dtype == torch.bfloat16)
 
     def prepare(self, positions) -> tuple[torch.Tensor, ...]:
@@ -134,6 +141,10 @@ class CNNMethod:
         positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
         if self.name == "cnn1":
             return (torch.from_numpy(self.normalisation(positions)).to(self.device, self.dtype),)
+        if self.name == "cnn3":  # the warp of the triangle's probes, as the features CNN3 was trained on
+            r = self.reprojection
+            warps = [features(r.warp(r.prepare(p)), self.exposure, self.encoding) for p in positions]
+            return (torch.from_numpy(np.stack(warps)).to(self.device, self.dtype),)
         located = [self.triangulation.idw(p[[0, 2]]) for p in positions]
         triangles = torch.as_tensor(np.array([t for t, _ in located]), device=self.device)
         weights = torch.as_tensor(np.array([w for _, w in located], dtype=np.float32), device=self.device)
@@ -190,6 +201,8 @@ def load_methods(names: list[str], models_dir: str | Path, probes_dir: str | Pat
     for name in names:
         if name in CNN_METHODS:
             methods[name] = CNNMethod.load(Path(models_dir) / f"{name}.pt", fast=fast)
+        elif name == REPROJECT:
+            methods[name] = Reprojection.from_files(probes_dir, triangulation)
         else:
             if probe_maps is None:
                 probe_maps = ProbeBlend.from_files("idw", probes_dir, triangulation).probe_maps

@@ -113,16 +113,55 @@ class CNN2(nn.Module):
         return self.decoder(torch.cat([encoded, weight_features], dim=1))
 
 
-MODELS = ("cnn1", "cnn2")
+class CNN3(nn.Module):
+    """Reprojected probes -> map (beyond the paper; see reproject.py): a U-Net over the warp's features that
+    predicts a correction to the reprojected map, which is its first three input channels. It only has to
+    fill holes and mend silhouettes, not learn parallax, and its skip connections keep the warp's detail.
+    Each level: two 3x3 convolutions with ReLU; 2x2 max-pooling down, nearest x2 upsampling up."""
+
+    LEVELS = 3
+
+    def __init__(self, in_channels: int, height: int, width: int = 16, padding: str = "zeros"):
+        super().__init__()
+        if height % 2**self.LEVELS:
+            raise ValueError(f"map height {height} must be a multiple of {2 ** self.LEVELS}")
+
+        def block(a: int, b: int) -> nn.Sequential:
+            return nn.Sequential(*_conv3x3(a, b, padding), nn.ReLU(inplace=True),
+                                 *_conv3x3(b, b, padding), nn.ReLU(inplace=True))
+
+        sizes = [width * 2**k for k in range(self.LEVELS + 1)]
+        self.down = nn.ModuleList([block(in_channels, sizes[0])] +
+                                  [block(a, b) for a, b in zip(sizes[:-1], sizes[1:])])
+        self.up = nn.ModuleList([block(b + a, a) for a, b in zip(sizes[:-1], sizes[1:])])
+        self.pool, self.upsample = nn.MaxPool2d(2), nn.Upsample(scale_factor=2, mode="nearest")
+        self.head = nn.Conv2d(width, 3, 1)
+        nn.init.zeros_(self.head.weight)  # starts as the reprojection itself; training can only add to it
+        nn.init.zeros_(self.head.bias)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        skips, x = [], features
+        for k, block in enumerate(self.down):
+            x = block(x if k == 0 else self.pool(x))
+            skips.append(x)
+        for block, skip in zip(reversed(self.up), reversed(skips[:-1])):
+            x = block(torch.cat([self.upsample(x), skip], dim=1))
+        return features[:, :3] + self.head(x)
+
+
+MODELS = ("cnn1", "cnn2", "cnn3")
 
 
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2,
                 padding: str = "zeros") -> nn.Module:
-    """The factory the training rule, the checkpoints and the benchmarks all use."""
+    """The factory the training rule, the checkpoints and the benchmarks all use. `in_features` is CNN1's
+    coordinate count or CNN3's feature channels; CNN3 has no fully connected stack (`fc_out` unused)."""
     if name == "cnn1":
         return CNN1(in_features, height, width, fc_out, padding)
     if name == "cnn2":
         return CNN2(height, width, fc_out, padding)
+    if name == "cnn3":
+        return CNN3(in_features, height, width, padding)
     raise ValueError(f"unknown model '{name}' (one of {MODELS})")
 
 

@@ -14,6 +14,8 @@ import OpenEXR
 from .atomic import atomic_path
 
 HALF_MAX = float(np.finfo(np.float16).max)
+# What channel Z of a probe panorama holds (EXR's usual Z is camera depth along the view axis, not this)
+DEPTH_CONVENTION = "radial distance in metres from the capture position along each pixel-centre ray; +inf: escapes"
 
 
 class PanoramaError(ValueError):
@@ -51,11 +53,14 @@ def direction_to_pixel(direction, height: int, width: int) -> tuple[np.ndarray, 
     return row, col
 
 
-def write_exr(path: str | os.PathLike, rgb: np.ndarray, position) -> None:
+def write_exr(path: str | os.PathLike, rgb: np.ndarray, position, depth: np.ndarray | None = None,
+              normals: np.ndarray | None = None) -> None:
     """Write an HDR panorama as half-float RGB with the latlong envmap attribute and capture position.
 
-    Radiance above the half-float maximum (a sun) is clamped to it rather than stored as inf. The file is
-    written under a temporary name and renamed, so a killed job never leaves a partial EXR behind.
+    Radiance above the half-float maximum (a sun) is clamped to it rather than stored as inf. A probe's
+    geometry goes beside it, RGB untouched: `depth` (h, w) as the float32 channel `Z` in the DEPTH_CONVENTION
+    named by the header attribute `depthConvention`, `normals` (h, w, 3) as half channels N.X, N.Y, N.Z.
+    The file is written under a temporary name and renamed, so a killed job never leaves a partial EXR behind.
     """
     path = Path(path)
     rgb = np.asarray(rgb, dtype=np.float32)
@@ -70,8 +75,19 @@ def write_exr(path: str | os.PathLike, rgb: np.ndarray, position) -> None:
         "capturePosition": np.asarray(position, dtype=np.float32).reshape(3),
     }
     # OpenEXR reads the buffer as C-ordered rows whatever the strides: a transposed view must be copied
-    half = np.ascontiguousarray(np.clip(rgb, 0.0, HALF_MAX), dtype=np.float16)
-    with atomic_path(path) as tmp, OpenEXR.File(header, {"RGB": half}) as exr:
+    channels = {"RGB": np.ascontiguousarray(np.clip(rgb, 0.0, HALF_MAX), dtype=np.float16)}
+    if depth is not None:
+        depth = np.asarray(depth, dtype=np.float32)
+        if depth.shape != rgb.shape[:2] or np.isnan(depth).any() or (depth < 0).any():
+            raise PanoramaError(f"{path}: depth must be {rgb.shape[:2]}, non-negative, no NaN")
+        channels["Z"] = np.ascontiguousarray(depth)
+        header["depthConvention"] = DEPTH_CONVENTION
+    if normals is not None:
+        normals = np.asarray(normals, dtype=np.float16)
+        if normals.shape != rgb.shape or not np.isfinite(normals).all():
+            raise PanoramaError(f"{path}: normals must be finite and {rgb.shape}")
+        channels.update({f"N.{axis}": np.ascontiguousarray(normals[..., k]) for k, axis in enumerate("XYZ")})
+    with atomic_path(path) as tmp, OpenEXR.File(header, channels) as exr:
         exr.write(str(tmp))
 
 
@@ -95,6 +111,27 @@ def read_exr(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray | None]:
         bad = int((~np.isfinite(rgb)).any(axis=-1).sum())
         raise PanoramaError(f"{path}: {bad} pixels are NaN or Inf")
     return rgb, position
+
+
+def read_geometry(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """A probe's stored geometry -> (radial depth (h, w) float32, +inf where the ray escapes; unit normals
+    (h, w, 3) float32, zero where it escapes). A panorama captured without them raises PanoramaError."""
+    path = Path(path)
+    try:
+        with OpenEXR.File(str(path)) as exr:
+            convention = exr.header().get("depthConvention")
+            channels = exr.channels()
+            depth = np.asarray(channels["Z"].pixels, dtype=np.float32) if "Z" in channels else None
+            normals = (np.stack([np.asarray(channels[f"N.{a}"].pixels, dtype=np.float32) for a in "XYZ"], -1)
+                       if all(f"N.{a}" in channels for a in "XYZ") else None)
+    except Exception as err:
+        raise PanoramaError(f"{path}: not a readable OpenEXR file ({err})") from err
+    if depth is None or normals is None or convention != DEPTH_CONVENTION:
+        raise PanoramaError(f"{path}: no probe geometry (channels Z and N.X/N.Y/N.Z with depthConvention "
+                            f"'{DEPTH_CONVENTION}'); re-capture the probes with this version")
+    if np.isnan(depth).any() or (depth < 0).any():
+        raise PanoramaError(f"{path}: channel Z has NaN or negative depths")
+    return depth, normals
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 from tqdm import tqdm
@@ -42,9 +43,12 @@ class Batches:
     data: TrainingSet
     model: str
     device: torch.device
+    features: np.ndarray | None = None  # CNN3's warp features, (n, channels, h, w), stored like the targets
 
     def __post_init__(self):
         self.scale = 1 / 255.0 if self.data.encoding == "ldr" else 1.0
+        if self.features is not None:
+            self.features = torch.from_numpy(self.features).to(self.device)
         self.targets = torch.from_numpy(self.data.targets).to(self.device)
         self.coords = torch.from_numpy(self.data.coords).to(self.device)
         self.probe_maps = torch.from_numpy(self.data.probe_maps).to(self.device)
@@ -57,10 +61,21 @@ class Batches:
     def inputs(self, index: torch.Tensor) -> tuple[torch.Tensor, ...]:
         if self.model == "cnn1":
             return (self.coords[index],)
+        if self.model == "cnn3":
+            return (self.features[index].float() * (1 / 255.0 if self.features.dtype == torch.uint8 else 1.0),)
         return self.probe_maps[self.triangles[index]].float() * self.scale, self.weights[index]
 
     def target(self, index: torch.Tensor) -> torch.Tensor:
         return self.targets[index].float() * self.scale
+
+
+def gradient_loss(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean absolute difference of horizontal and vertical image gradients: MSE alone rewards blur where the
+    target is uncertain; matching gradients rewards edges where they are."""
+    def grads(x):
+        return x[..., :, 1:] - x[..., :, :-1], x[..., 1:, :] - x[..., :-1, :]
+    (px, py), (tx, ty) = grads(prediction), grads(target)
+    return (px - tx).abs().mean() + (py - ty).abs().mean()
 
 
 def loss_scale(encoding: str) -> float:
@@ -73,8 +88,26 @@ def _atomic_save(obj, path: Path) -> None:
         torch.save(obj, tmp)
 
 
-def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int,
-          batch_size: int, epochs: int, lr: float, seed: int = 0, device: str = "auto", threads: int | None = None,
+def _load_reprojected(model_name: str, path: str | Path | None, dataset_path: str | Path) -> dict | None:
+    """CNN3's packed warp features and probe geometry, checked against the dataset they were made from."""
+    if model_name != "cnn3":
+        return None
+    if path is None:
+        raise TrainingError("cnn3 needs the warp features of its dataset (reprojected_path)")
+    with np.load(path) as packed:
+        reprojected = {key: packed[key] for key in ("features", "maps", "depths", "normals", "positions")}
+        names = packed["names"]
+    with np.load(dataset_path) as data:
+        expected, shape = data["names"], data["targets"].shape[2:]
+    if names.tolist() != expected.tolist() or reprojected["features"].shape[2:] != shape:
+        raise TrainingError(f"{path}: its {len(names)} samples of {reprojected['features'].shape[2:]} are not "
+                            f"those of {dataset_path} ({len(expected)} of {shape}); re-run its packing")
+    return reprojected
+
+
+def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int = 384,
+          batch_size: int, epochs: int, lr: float, gradient_weight: float = 0.0,
+          reprojected_path: str | Path | None = None, seed: int = 0, device: str = "auto", threads: int | None = None,
           checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "",
           height: int | None = None, history_path: str | Path | None = None,
           summary_path: str | Path | None = None, progress: bool = True, padding: str = "zeros") -> dict:
@@ -83,7 +116,9 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
     call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
     `max_loss` (reported scale), stops training with TrainingError. `padding` is how convolutions pad
-    across the longitude seam (models.PADDINGS; the paper's zeros by default). `mixed_precision` runs the forward
+    across the longitude seam (models.PADDINGS; the paper's zeros by default). CNN3 also reads the warp
+    features packed by dataset.pack_reprojected (`reprojected_path`), and its loss adds `gradient_weight` times
+    gradient_loss to the MSE (the reported loss stays the MSE). `mixed_precision` runs the forward
     pass under bf16 autocast (weights, optimiser and loss stay fp32): about 3x the samples/s on a CPU
     with bf16 units (python -m probeinterp.bench).
     """
@@ -96,16 +131,20 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     torch.manual_seed(seed)
     dev = select_device(device)
     data = TrainingSet.load(dataset_path)
+    reprojected = _load_reprojected(model_name, reprojected_path, dataset_path)
     if height is not None:  # a smaller map size than captured (speed-accuracy sweeps)
+        if reprojected is not None and height != data.targets.shape[2]:
+            raise TrainingError(f"{scene}/cnn3: trains at the captured map size only (asked for height {height})")
         data = data.at_height(height)
     height = data.targets.shape[2]
+    in_features = reprojected["features"].shape[1] if reprojected is not None else data.coords.shape[1]
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
-                "seed": seed, "height": height, "encoding": data.encoding, "in_features": data.coords.shape[1],
-                "mixed_precision": mixed_precision, "padding": padding}
-    model = build_model(model_name, height, width, fc_out, data.coords.shape[1], padding).to(dev)
+                "seed": seed, "height": height, "encoding": data.encoding, "in_features": in_features,
+                "mixed_precision": mixed_precision, "padding": padding, "gradient_weight": gradient_weight}
+    model = build_model(model_name, height, width, fc_out, in_features, padding).to(dev)
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr)
-    batches = Batches(data, model_name, dev)
+    batches = Batches(data, model_name, dev, None if reprojected is None else reprojected["features"])
     generator = torch.Generator().manual_seed(seed)
     history: list[dict] = []
     start_epoch, elapsed = 0, 0.0
@@ -136,9 +175,11 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
             index = index.to(dev)
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=mixed_precision):
                 prediction = model(*batches.inputs(index))
-            loss = loss_fn(prediction.float(), batches.target(index).contiguous(memory_format=torch.channels_last))
+            target = batches.target(index).contiguous(memory_format=torch.channels_last)
+            loss = loss_fn(prediction.float(), target)
+            objective = loss + gradient_weight * gradient_loss(prediction.float(), target) if gradient_weight else loss
             optimiser.zero_grad(set_to_none=True)
-            loss.backward()
+            objective.backward()
             optimiser.step()
             value = loss.item() * scale
             if not math.isfinite(value) or value > max_loss:
@@ -161,7 +202,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding}
     _atomic_save({"settings": settings, "state_dict": model.state_dict(), "summary": summary,
                   "normalisation": data.normalisation.to_dict(), "exposure": data.exposure,
-                  "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps)},
+                  "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps),
+                  "geometry": None if reprojected is None else {k: v for k, v in reprojected.items() if k != "features"}},
                  out_path)
     if history_path is not None:
         write_text(history_path, "epoch,loss,elapsed_s\n" + "".join(

@@ -12,7 +12,7 @@ SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
-FIGURE_METHODS = ["cnn1", "cnn2", "idw", "nearest"]
+FIGURE_METHODS = ["cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest"]
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
 # Snakemake lowers a rule's threads to --cores: a timing job asking for more than any machine has gets
@@ -46,6 +46,14 @@ def get_scene_file(wildcards):
 def get_grid_shards(wildcards):
     get_scene(wildcards)
     return expand("results/{scene}/{shard}", scene=wildcards.scene, shard=GRID_SHARDS)
+
+
+def get_training_inputs(wildcards):
+    """A model's training data: the packed dataset, and for CNN3 the warps of its probes."""
+    inputs = {"dataset": f"results/{get_scene(wildcards).name}/dataset.npz"}
+    if wildcards.model == "cnn3":
+        inputs["reprojected"] = f"results/{wildcards.scene}/reprojected.npz"
+    return inputs
 
 
 def get_model_settings(wildcards):

@@ -17,3 +17,23 @@ rule pack_dataset:
         CONDA_ENV
     script:
         "../scripts/pack_dataset.py"
+
+
+rule pack_reprojected:
+    """CNN3's inputs: every training sample's triangle of probes warped to its position (depth-aware
+    reprojection), with the probes' geometry the model keeps."""
+    input:
+        dataset="results/{scene}/dataset.npz",
+        probes="results/{scene}/probes",
+        triangulation="results/{scene}/triangulation.json",
+    output:
+        "results/{scene}/reprojected.npz",
+    threads: 1
+    log:
+        "results/logs/dataset/{scene}_reprojected.log",
+    benchmark:
+        "results/benchmarks/dataset/{scene}_reprojected.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/pack_reprojected.py"

@@ -1,7 +1,7 @@
 rule train:
-    """Train CNN1 or CNN2 on one scene (paper section 3.4); resumable from its checkpoint."""
+    """Train CNN1, CNN2 (paper section 3.4) or CNN3 on one scene; resumable from its checkpoint."""
     input:
-        dataset="results/{scene}/dataset.npz",
+        unpack(get_training_inputs),
     output:
         model="results/{scene}/models/{model}.pt",
         history="results/{scene}/models/{model}_loss.csv",

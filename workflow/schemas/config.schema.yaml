@@ -13,6 +13,16 @@ definitions:
       batch_size: {type: integer, minimum: 1, default: 32}
       epochs: {type: integer, minimum: 1, default: 100}
       lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
+  refiner:
+    type: object
+    additionalProperties: false
+    description: CNN3, the U-Net over the reprojected probes
+    properties:
+      width: {type: integer, minimum: 4, default: 12, description: convolution channels at full resolution (x2 per level)}
+      batch_size: {type: integer, minimum: 1, default: 8}
+      epochs: {type: integer, minimum: 1, default: 40}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.002}
+      gradient_weight: {type: number, minimum: 0, default: 0.5, description: weight of the image-gradient term added to the MSE (against blur)}
 properties:
   scenes:
     type: array
@@ -69,6 +79,7 @@ properties:
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}
       cnn2: {$ref: "#/definitions/model", default: {}}
+      cnn3: {$ref: "#/definitions/refiner", default: {}}
   speed:
     type: object
     additionalProperties: false

@@ -133,3 +133,4 @@ properties:
     properties:
       cnn1: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
       cnn2: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
+      cnn3: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}

@@ -7,6 +7,7 @@ with logged(snakemake.log[0]):
         snakemake.wildcards.model,
         snakemake.input.dataset,
         snakemake.output.model,
+        reprojected_path=snakemake.input.get("reprojected"),
         **snakemake.params.settings,
         seed=training["seed"],
         device=training["device"],
