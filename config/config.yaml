@@ -16,9 +16,9 @@ training:
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, gradient_weight: 0.5}
 evaluation: {bootstrap_samples: 2000}
 speed:
-  repeats: 500
+  repeats: 200
   full_size_height: 256
-  full_size_repeats: 20
+  full_size_repeats: 10
   loop_frames: 48
   frame_size: 128
   variants: []             # the trade-off sweep of other CNN sizes: config/sweep.yaml

@@ -184,3 +184,40 @@ def test_circular_padding_survives_batch_norm_folding_and_a_round_trip_through_a
         reference = method.model(*inputs)
         folded, _ = optimise_for_inference(method.model, bf16=False)
         torch.testing.assert_close(folded(*inputs), reference, rtol=1e-4, atol=1e-5)
+
+
+def _add_probe_geometry(probes_dir):
+    """Give the fixture's probe panoramas a geometry: each sees a sphere of radius 5 m around itself."""
+    from probeinterp.panorama import pixel_directions, read_exr, write_exr
+
+    for path in sorted(probes_dir.glob("*.exr")):
+        rgb, position = read_exr(path)
+        directions = pixel_directions(*rgb.shape[:2])
+        write_exr(path, rgb, position, np.full(rgb.shape[:2], 5.0, np.float32), -directions)
+
+
+def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, tmp_path):
+    from probeinterp.dataset import pack_reprojected
+    from probeinterp.methods import CNNMethod
+    from probeinterp.reproject import FEATURE_CHANNELS
+    from probeinterp.train import TrainingError
+    from probeinterp.triangulation import Triangulation
+
+    _add_probe_geometry(tmp_path / "probes")
+    with np.load(dataset) as data:
+        triangulation = Triangulation(data["probe_ids"].tolist(), data["probe_positions"], data["probe_triangles"])
+    summary = pack_reprojected(dataset, tmp_path / "probes", triangulation, tmp_path / "warps.npz")
+    assert summary["samples"] == 25 and summary["channels"] == FEATURE_CHANNELS
+    train("cnn3", dataset, tmp_path / "cnn3.pt", width=4, batch_size=5, epochs=30, lr=2e-3, gradient_weight=0.5,
+          reprojected_path=tmp_path / "warps.npz", threads=1, history_path=tmp_path / "h.csv", progress=False)
+    history = np.loadtxt(tmp_path / "h.csv", delimiter=",", skiprows=1)
+    assert history[-1, 1] < 0.8 * history[0, 1]
+    method = CNNMethod.load(tmp_path / "cnn3.pt")
+    assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
+    assert method.resized(64).run(method.resized(64).prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+    with np.load(tmp_path / "warps.npz") as packed:
+        np.savez(tmp_path / "short.npz", **{k: packed[k][:-1] if k in ("features", "names") else packed[k]
+                                            for k in packed.files})
+    with pytest.raises(TrainingError, match="short.npz.*re-run its packing"):
+        train("cnn3", dataset, tmp_path / "x.pt", width=4, batch_size=5, epochs=1, lr=2e-3,
+              reprojected_path=tmp_path / "short.npz", threads=1, progress=False)

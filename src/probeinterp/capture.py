@@ -79,8 +79,10 @@ class PanoramaRenderer:
         origin = dr.opaque(mi.Point3f, [float(v) for v in position])
         radiance, _, _ = self.integrator.sample(self.scene, sampler, mi.Ray3f(origin, direction))
         dr.eval(radiance)  # one kernel for all three channels (reading .x first would trace it three times)
-        samples = np.stack([np.asarray(radiance.x), np.asarray(radiance.y), np.asarray(radiance.z)], -1)
-        return samples.reshape(self.height, self.width, self.spp, 3).mean(axis=2)
+        # the spp samples of a pixel are consecutive: sum them in Dr.Jit (a numpy mean over a strided axis
+        # costs ~1.1 ms per spp per panorama, more than half the trace time at low spp)
+        summed = np.asarray(dr.block_sum(radiance, self.spp))  # (3, height * width)
+        return (summed.T / np.float32(self.spp)).reshape(self.height, self.width, 3)
 
     def geometry(self, position) -> tuple[np.ndarray, np.ndarray]:
         """(radial depth (h, w), +inf where the ray escapes; unit geometric normals (h, w, 3), zero there)

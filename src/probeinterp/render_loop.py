@@ -57,10 +57,12 @@ class MirrorSphereView:
         return frame
 
 
-def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, keep_every: int = 0):
+def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, keep_every: int = 0,
+             warm_up: bool = True):
     """Render the loop with one method -> (frames per second, LDR maps per frame, kept frames)."""
     maps, kept = [], []
-    method.to_image(method.run(method.prepare(path[0])), exposure)  # warm-up, not timed
+    if warm_up:
+        method.to_image(method.run(method.prepare(path[0])), exposure)  # warm-up, not timed
     start = time.perf_counter()
     for k, position in enumerate(path):
         ldr_map = method.to_image(method.run(method.prepare(position)), exposure)
@@ -102,11 +104,15 @@ def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
     return np.sqrt(np.square(np.diff(stack, axis=0)).mean(axis=(1, 2, 3)))
 
 
-def noise_change(realtime: RealtimeProbe, positions: np.ndarray, exposure: float) -> float:
+def noise_change(realtime: RealtimeProbe, positions: np.ndarray, exposure: float, rendered=None) -> float:
     """The RMS LDR change between two independent renders of the same position, over `positions`: what
-    path-tracing noise alone adds to a frame-to-frame change of the ground truth (in quadrature)."""
-    squares = [np.square(realtime.to_image(realtime.run(p, seed=2**20 + 2 * k), exposure).astype(np.float32)
-                         - realtime.to_image(realtime.run(p, seed=2**20 + 2 * k + 1), exposure)).mean()
+    path-tracing noise alone adds to a frame-to-frame change of the ground truth (in quadrature).
+    `rendered`: LDR maps already rendered at `positions` (the loop's own frames, independent seeds), each
+    then paired with one new render instead of two."""
+    def render(p, seed):
+        return realtime.to_image(realtime.run(p, seed=seed), exposure).astype(np.float32)
+    squares = [np.square((rendered[k].astype(np.float32) if rendered is not None else render(p, 2**20 + 2 * k))
+                         - render(p, 2**20 + 2 * k + 1)).mean()
                for k, p in enumerate(positions)]
     return float(np.sqrt(np.mean(squares)))
 
@@ -128,9 +134,11 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     background = to_ldr(realtime.run(path[0]), exposure)
     view = MirrorSphereView(frame_size, background.shape[0], background)
     keep_every = max(1, len(path) // strip_frames)
-    runs = {name: run_loop(method, path, view, exposure, keep_every)
+    # the background render has compiled and warmed the real-time probe's kernel: no second warm-up
+    runs = {name: run_loop(method, path, view, exposure, keep_every, warm_up=method is not realtime)
             for name, method in [(realtime.name, realtime), *methods.items()]}
-    noise = noise_change(realtime, path[np.linspace(0, len(path) - 1, noise_positions).round().astype(int)], exposure)
+    at = np.linspace(0, len(path) - 1, noise_positions).round().astype(int)
+    noise = noise_change(realtime, path[at], exposure, [runs[realtime.name][1][k] for k in at])
     raw_truth = frame_changes(runs[realtime.name][1])
     truth_change = denoised(raw_truth, noise)
     fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": truth_change}

@@ -27,12 +27,18 @@ from .triangulation import Triangulation
 NAME = "reproject"
 # Two neighbouring pixels lie on one surface when their depths differ by at most this many pixel angles
 # (a relative step) ...
-CONTINUOUS_STEPS = 2.0
+CONTINUOUS_STEPS = 3.0
 # ... or, for a surface seen at a grazing angle, when the tangent plane at one end of each edge predicts
 # the depth at the other end within this relative tolerance (at a silhouette it does not).
 TANGENT_TOLERANCE = 0.05
-SPLAT_BIAS = 0.02  # point splats sit 2 % behind the mesh: the mesh wins on its own surface, a thin object in front wins
-AGREE_TOLERANCE = 0.05  # probes within 5 % of the nearest depth see the same surface and are blended
+# Point splats sit this many pixel angles (relative depth) behind their point: a splat stands for its whole
+# pixel, which at a corner or silhouette sees nearer surfaces than the pixel centre does, so the mesh must
+# win on its own surface; a thin object well in front of what is behind it still wins.
+SPLAT_STEPS = 2.0
+# Probes whose surface lies within this many pixel angles (relative depth) of the nearest see the same
+# surface and are blended: a probe's mesh is a chord of the true surface, off by up to about a pixel angle
+# across a concave corner, so the tolerance scales with the map's resolution.
+AGREE_STEPS = 2.0
 
 
 @dataclass
@@ -85,7 +91,8 @@ def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, no
     """Triangles (t, 3) of flat pixel indices joining the pixel quads of one probe at `origin` (columns wrap
     around the seam), kept where all three points hit a surface and the surface is continuous: their depths
     differ by at most CONTINUOUS_STEPS pixel angles, or each edge is predicted by a tangent plane, one end's
-    depth within TANGENT_TOLERANCE of where the other end's plane (its point and normal) meets its ray."""
+    depth within TANGENT_TOLERANCE of where the other end's plane (its point and normal) meets its ray.
+    (Constants chosen on 12 held-out points of each default scene, 128 x 64: see README.)"""
     h, w = depth.shape
     index = np.arange(h * w).reshape(h, w)
     right = np.roll(index, -1, axis=1)
@@ -195,7 +202,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
         sky = ~valid
         sky_pixel = torch.nonzero(sky).view(-1)
         keys.append(slot * pixels + torch.cat([pixel, splat, sky_pixel]))
-        depths.append(torch.cat([depth, distance[valid] * (1 + SPLAT_BIAS),
+        depths.append(torch.cat([depth, distance[valid] * (1 + SPLAT_STEPS * math.pi / height),
                                  torch.full((int(sky.sum()),), math.inf)]))
         colours.append(torch.cat([radiance, colour[valid], colour[sky]]))
     key, depth, colour = torch.cat(keys), torch.cat(depths), torch.cat(colours)
@@ -207,7 +214,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     warped = summed / hits.clamp(min=1)[:, None]
     zbuffer, covered = zbuffer.view(count, pixels), covered.view(count, pixels)
     near = torch.where(covered, zbuffer, torch.full_like(zbuffer, math.inf)).min(0).values
-    agrees = covered & (zbuffer <= near * (1 + AGREE_TOLERANCE))
+    agrees = covered & (zbuffer <= near * (1 + AGREE_STEPS * math.pi / height))
     blend = torch.as_tensor(np.asarray(weights, dtype=np.float32))[:, None] * agrees + 1e-9 * agrees
     total = blend.sum(0)
     hole = total == 0

@@ -13,6 +13,7 @@ rule capture:
     threads: 1
     resources:
         mem_mb=2000,
+    priority: capture_priority
     log:
         "results/logs/capture/{scene}/{capture_set}.log",
     benchmark:

@@ -39,6 +39,16 @@ def get_scene(wildcards):
     return SCENES[wildcards.scene]
 
 
+def training_priority(wildcards):
+    """Longest training first (it scales with the grid's size): the heaviest scene's grid, dataset and CNNs
+    start early, so no lone training is left at the end while the whole-machine speed jobs wait."""
+    return 100 + len(get_scene(wildcards).positions("grid"))
+
+
+def capture_priority(wildcards):
+    return training_priority(wildcards) if wildcards.capture_set.startswith("grid") or wildcards.capture_set == "probes" else 0
+
+
 def get_scene_file(wildcards):
     return str(get_scene(wildcards).path)
 

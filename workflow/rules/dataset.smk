@@ -9,6 +9,7 @@ rule pack_dataset:
         "results/{scene}/dataset.npz",  # kept: small, and the variants of the trade-off train from it too
     params:
         encoding=config["training"]["encoding"],
+    priority: training_priority
     log:
         "results/logs/dataset/{scene}.log",
     benchmark:
@@ -29,6 +30,7 @@ rule pack_reprojected:
     output:
         "results/{scene}/reprojected.npz",
     threads: 1
+    priority: training_priority
     log:
         "results/logs/dataset/{scene}_reprojected.log",
     benchmark:

@@ -12,6 +12,7 @@ rule train:
     threads: 1  # two 1-thread trainings at once: 1.5x the samples/s of one 2-thread training on 2 cores
     resources:
         mem_mb=4000,
+    priority: training_priority
     log:
         "results/logs/train/{scene}/{model}.log",
     benchmark:

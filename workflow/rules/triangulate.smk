@@ -10,6 +10,7 @@ rule triangulate:
     params:
         grid_subsample=config["grid_subsample"],
         heldout=config["heldout"],
+    priority: training_priority
     log:
         "results/logs/triangulate/{scene}.log",
     benchmark:

@@ -1,0 +1,175 @@
+"""Depth-aware reprojection against scenes whose panoramas are known exactly (analytic ray casting)."""
+import numpy as np
+import pytest
+import torch
+
+from conftest import base_scene_spec
+from probeinterp.capture import PanoramaRenderer, capture
+from probeinterp.models import build_model
+from probeinterp.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
+from probeinterp.reproject import FEATURE_CHANNELS, ProbeGeometry, Reprojection, features, warp
+from probeinterp.triangulation import Triangulation
+
+H = 64
+
+
+def texture(points: np.ndarray) -> np.ndarray:
+    """Radiance painted on every surface: smooth in world space, so a warp's only error is resampling."""
+    x, y, z = np.moveaxis(points, -1, 0)
+    return np.stack([0.5 + 0.4 * np.sin(0.9 * x + 0.3 * y), 0.5 + 0.4 * np.cos(0.7 * z - 0.2 * x),
+                     0.3 + 0.2 * np.sin(0.5 * (x + y + z))], -1).astype(np.float32)
+
+
+def cast(position, boxes, height=H):
+    """(radiance, radial depth, normals) seen from `position` through pixel centres of a latlong map, in a
+    world of axis-aligned boxes (lo, hi, inside): the viewer inside a box sees its walls, outside its faces."""
+    d = pixel_directions(height, 2 * height)
+    o = np.asarray(position, dtype=np.float64)
+    best = np.full(d.shape[:2], np.inf)
+    normal = np.zeros(d.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for lo, hi, inside in boxes:
+            t1, t2 = (np.asarray(lo) - o) / d, (np.asarray(hi) - o) / d
+            near, far = np.minimum(t1, t2), np.maximum(t1, t2)
+            t_in, t_out = near.max(-1), far.min(-1)
+            t = np.where(inside, t_out, np.where((t_in <= t_out) & (t_in > 0), t_in, np.inf))
+            axis = np.where(inside, far.argmin(-1), near.argmax(-1))
+            closer = t < best
+            best = np.where(closer, t, best)
+            face = np.eye(3)[axis] * -np.sign(np.take_along_axis(d, axis[..., None], -1))
+            normal = np.where(closer[..., None], face, normal)
+    hit = np.isfinite(best)
+    points = o + np.where(hit, best, 0)[..., None] * d
+    radiance = np.where(hit[..., None], texture(points), np.float32(0.05))  # a constant sky
+    return radiance, best.astype(np.float32), normal * hit[..., None]
+
+
+ROOM = ((-6.0, 0.0, -6.0), (6.0, 4.0, 6.0), True)
+PROBES = np.array([[-2.0, 1.5, -2.0], [2.5, 1.5, -1.5], [0.0, 1.5, 2.5]])
+
+
+def geometry_of(boxes, probes=PROBES, height=H) -> ProbeGeometry:
+    maps, depths, normals = zip(*(cast(p, boxes, height) for p in probes))
+    return ProbeGeometry(np.stack(maps), np.stack(depths), np.stack(normals), probes)
+
+
+def reproject(geometry, query, weights=(1 / 3, 1 / 3, 1 / 3)):
+    probes = np.arange(len(geometry.positions))
+    weights = np.asarray(weights)
+    idw = torch.tensordot(torch.tensor(weights, dtype=torch.float32),
+                          geometry.colours.view(-1, geometry.height, geometry.width, 3), dims=1)
+    return warp(geometry, probes, weights, query, idw)
+
+
+def test_a_probe_at_the_query_reproduces_itself():
+    geometry = geometry_of([ROOM])
+    result = reproject(geometry, PROBES[1], weights=(0.0, 1.0, 0.0))
+    error = np.abs(result.result.numpy() - cast(PROBES[1], [ROOM])[0]).max(axis=-1)
+    assert not result.hole.any()
+    # exact, except where another probe's mesh, a chord across a concave corner of the room, stands more
+    # than AGREE_STEPS pixel angles in front of the corner: there it is the nearest surface (1 pixel here)
+    assert (error > 1e-5).mean() < 1e-3 and error.max() < 0.01
+
+
+def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
+    geometry = geometry_of([ROOM])
+    query = np.array([0.3, 1.2, -0.4])  # lower than the probes and between them: every wall moves
+    truth = cast(query, [ROOM])[0]
+    result = reproject(geometry, query)
+    error = np.abs(result.result.numpy() - truth).mean()
+    idw_error = np.abs(result.idw.numpy() - truth).mean()
+    assert result.hole.float().mean() < 0.01
+    assert error < 0.005 and error < 0.05 * idw_error, (error, idw_error)
+    # the nearest surface is at the true distance (walls are planes), except near the room's edges and
+    # corners, where the meshes are chords of the corner
+    true_depth = cast(query, [ROOM])[1]
+    relative = np.abs(result.depth.numpy() / true_depth - 1)
+    assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.1
+
+
+def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
+    """Three probes see a floating box against the sky; seen from beside them, the sky the box hid from
+    every probe is a hole, filled from the IDW blend, and the box itself is drawn where it now is."""
+    box = ((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)
+    probes = np.array([[-0.2, 1.5, 0.0], [0.2, 1.5, 0.0], [0.0, 1.7, -0.2]])
+    geometry = geometry_of([box], probes)
+    query = np.array([1.5, 1.5, 0.5])
+    truth, depth, normals = cast(query, [box])
+    result = reproject(geometry, query)
+    hole = result.hole.numpy()
+    assert hole.any()
+    assert np.isinf(depth[hole]).all()  # holes are where the truth sees sky: behind the box from every probe
+    np.testing.assert_allclose(result.result.numpy()[hole], result.idw.numpy()[hole])
+    # the face the probes saw (facing -z) is drawn where the query sees it, with its own texture; the face
+    # facing +x, which no probe saw, cannot be (the probes' sky shows there: a limitation of any warp)
+    front = np.isfinite(depth) & (normals[..., 2] < -0.5)
+    drawn = np.isfinite(result.depth.numpy())
+    assert front.sum() > 20 and (front & drawn).sum() >= 0.9 * front.sum()  # silhouette pixels may miss
+    assert np.abs(result.result.numpy()[front & drawn] - truth[front & drawn]).mean() < 0.02
+
+
+def test_a_thin_object_survives_as_point_splats():
+    """A pole one pixel wide has no triangle of its own; its splats keep it in front of the wall."""
+    pole = ((1.95, 0.0, 4.0), (2.0, 4.0, 4.05), False)
+    geometry = geometry_of([ROOM, pole])
+    query = np.array([0.0, 1.5, -0.5])
+    _, depth, _ = cast(query, [ROOM, pole])
+    on_pole = depth < 5.0
+    warped = reproject(geometry, query).depth.numpy()
+    assert on_pole.any() and (warped[on_pole] < 5.5).mean() > 0.5
+
+
+def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes():
+    geometry = geometry_of([ROOM])
+    triangulation = Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]]))
+    method = Reprojection(geometry, triangulation)
+    query = np.array([0.3, 1.2, -0.4])
+    prepared = method.prepare(query)
+    assert method.run(prepared).shape == (H, 2 * H, 3)
+    assert method.to_image(method.run(prepared), 0.0).dtype == np.uint8
+    bigger = method.resized(2 * H)
+    assert bigger.map_height == 2 * H and bigger.run(bigger.prepare(query)).shape == (2 * H, 4 * H, 3)
+    unit = features(method.warp(prepared), 0.0, "ldr")
+    assert unit.shape == (FEATURE_CHANNELS, H, 2 * H) and unit.min() >= 0 and unit.max() <= 1
+
+
+def test_cnn3_starts_as_the_reprojection_it_refines():
+    model = build_model("cnn3", H, width=4, fc_out=0, in_features=FEATURE_CHANNELS)
+    inputs = torch.rand(2, FEATURE_CHANNELS, H, 2 * H)
+    torch.testing.assert_close(model(inputs), inputs[:, :3])
+
+
+def test_probe_geometry_round_trips_through_the_exr_and_rgb_is_untouched(tmp_path):
+    rgb, depth, normals = cast(PROBES[0], [((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)])
+    write_exr(tmp_path / "p.exr", rgb, PROBES[0], depth, normals)
+    read_rgb, position = read_exr(tmp_path / "p.exr")
+    np.testing.assert_allclose(read_rgb, rgb, rtol=1e-3)
+    read_depth, read_normals = read_geometry(tmp_path / "p.exr")
+    np.testing.assert_array_equal(read_depth, depth)  # float32, +inf kept
+    assert np.isinf(read_depth).any()
+    np.testing.assert_allclose(read_normals, normals, atol=1e-3)
+    write_exr(tmp_path / "plain.exr", rgb, PROBES[0])
+    with pytest.raises(PanoramaError, match="plain.exr.*no probe geometry"):
+        read_geometry(tmp_path / "plain.exr")
+    with pytest.raises(PanoramaError, match="depth"):
+        write_exr(tmp_path / "bad.exr", rgb, PROBES[0], np.full_like(depth, np.nan), normals)
+
+
+def test_captured_probes_store_the_depth_of_hits_and_inf_for_misses(make_scene, tmp_path):
+    """A 2 m cube beside the ROI, along -x of a probe: the pixel looking at it stores the distance to its
+    face, a pixel looking up at the empty sky stores +inf."""
+    spec = base_scene_spec()
+    spec["geometry"] = {"objects": [{"shape": "cube", "placement": "array", "count": 1, "start": [-5.0, 0.0],
+                                     "step": [0, 0], "elevation": [0.0, 0.0],
+                                     "size": {"x": [2, 2], "y": [2, 2], "z": [2, 2]}, "clearance": 0}]}
+    scene = make_scene(spec)
+    capture(scene, "probes", tmp_path / "probes", height=H, spp=1, max_depth=1)
+    name, position = min(scene.positions("probes").items(), key=lambda item: np.abs(item[1][[0, 2]]).sum())
+    depth, normals = read_geometry(tmp_path / "probes" / f"{name}.exr")
+    renderer = PanoramaRenderer(scene, H, 1, 1)
+    direct_depth, _ = renderer.geometry(position)
+    np.testing.assert_array_equal(depth, direct_depth)
+    assert np.isinf(depth[0]).all()  # the top row looks at the sky
+    ahead = depth[H // 2 - 1, 3 * H // 2]  # just above the horizon, looking along -x
+    assert position[0] == 0 and ahead == pytest.approx(4.0, rel=0.05)
+    assert np.abs(normals[H // 2 - 1, 3 * H // 2] - [1, 0, 0]).max() < 1e-3
