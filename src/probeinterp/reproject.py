@@ -137,16 +137,22 @@ def _rasterise(vertices, row, col, colour, triangles, directions, height: int, w
     c = c[:, :1] + torch.remainder(c - c[:, :1] + width / 2, width) - width / 2  # unwrap across the seam
     v0, e1, e2 = vertices[triangles[:, 0]], vertices[triangles[:, 1]], vertices[triangles[:, 2]]
     e1, e2 = e1 - v0, e2 - v0
-    north, south = (_hits(torch.tensor([0.0, sign, 0.0]).expand_as(v0), v0, e1, e2)[0] for sign in (1.0, -1.0))
     # great-circle edges bow toward the pole: tan(extreme latitude) = tan(vertex latitude) / cos(half the
-    # longitude span) bounds the rows an edge reaches; a span of half the sphere or more reaches the pole
+    # longitude span) bounds the rows an edge reaches. Only a triangle spanning half the longitudes or more
+    # can contain a pole (its vertices lie in no half-circle): those few are tested, and searched from the
+    # pole they contain (or wholly, if neither), across every column.
     half_span = (c.max(1).values - c.min(1).values) * (math.pi / width)
     lat = math.pi / 2 - r * (math.pi / height)
     reach = torch.cos(half_span).clamp(min=1e-6)
     top = torch.atan(torch.tan(lat.max(1).values.clamp(min=0)) / reach).maximum(lat.max(1).values)
     bottom = torch.atan(torch.tan(lat.min(1).values.clamp(max=0)) / reach).minimum(lat.min(1).values)
-    north |= half_span >= math.pi / 2
-    south |= half_span >= math.pi / 2
+    wide = torch.nonzero(half_span >= math.pi / 2).view(-1)
+    north, south = torch.zeros_like(half_span, dtype=torch.bool), torch.zeros_like(half_span, dtype=torch.bool)
+    if len(wide):
+        pole = [_hits(torch.tensor([0.0, sign, 0.0]).expand(len(wide), 3), v0[wide], e1[wide], e2[wide])[0]
+                for sign in (1.0, -1.0)]
+        neither = ~(pole[0] | pole[1])
+        north[wide], south[wide] = pole[0] | neither, pole[1] | neither
     lo = torch.where(north, 0.0, (math.pi / 2 - top) * (height / math.pi) - 0.5)
     hi = torch.where(south, float(height), (math.pi / 2 - bottom) * (height / math.pi) + 0.5)
     i0, i1 = torch.ceil(lo - 0.5).clamp(min=0), torch.floor(hi - 0.5).clamp(max=height - 1)
