@@ -9,8 +9,8 @@ probe's sky (rays that escaped) kept in its direction, infinitely far. A z-buffe
 nearest surface; across probes, only those that agree with the nearest surface of all are blended, with
 their IDW weights. Pixels no probe saw (disocclusions) are holes, filled from the plain IDW blend.
 
-Everything is vectorised in torch: triangles are grouped by the size of the pixel box they cover, and each
-group tests all its candidate pixels at once.
+Everything is vectorised in torch: every (triangle, candidate pixel of its box) pair is enumerated at once
+and tested with one ray-triangle intersection.
 """
 from __future__ import annotations
 
@@ -85,6 +85,11 @@ class ProbeGeometry:
                                                           points[k].reshape(h, w, 3), depths[k].reshape(h, w),
                                                           np.asarray(normals[k], dtype=np.float64)))
                           for k in range(n)]
+        self.surface_pixels = [torch.nonzero(v).view(-1) for v in self.valid]
+        self.sky_pixels = [torch.nonzero(~v).view(-1) for v in self.valid]
+        # the triangles' edges do not depend on the query: computed once (float32 is ample for an edge)
+        self.edges = [((self.points[k][t[:, 1]] - self.points[k][t[:, 0]]).float(),
+                       (self.points[k][t[:, 2]] - self.points[k][t[:, 0]]).float()) for k, t in enumerate(self.triangles)]
 
 
 def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -127,16 +132,16 @@ def _latlong(vectors: torch.Tensor, height: int, width: int) -> tuple[torch.Tens
     return row.float(), col.float(), distance.float()
 
 
-def _rasterise(vertices, row, col, colour, triangles, directions, height: int, width: int):
+def _rasterise(vertices, row, col, colour, triangles, edges, directions, height: int, width: int):
     """Fragments (pixel index, depth, colour) of triangles (t, 3) over vertices (v, 3) relative to the query,
-    with their latlong coordinates (row, col): every pixel whose centre ray (`directions`, (h w, 3)) hits a
+    with their latlong coordinates (row, col) and edges (e1, e2): every pixel whose centre ray (`directions`, (h w, 3)) hits a
     triangle, with the radial distance of the hit and the barycentric colour. A ray-triangle intersection per
     candidate pixel, so large triangles are as exact as small ones; a triangle's candidates are the pixel box
     of its vertices, widened in latitude for the bulge of its edges, and every column if it covers a pole."""
-    r, c = row[triangles], col[triangles]
+    flat = triangles.reshape(-1)
+    r, c = row.index_select(0, flat).view(-1, 3), col.index_select(0, flat).view(-1, 3)
     c = c[:, :1] + torch.remainder(c - c[:, :1] + width / 2, width) - width / 2  # unwrap across the seam
-    v0, e1, e2 = vertices[triangles[:, 0]], vertices[triangles[:, 1]], vertices[triangles[:, 2]]
-    e1, e2 = e1 - v0, e2 - v0
+    v0, (e1, e2) = vertices.index_select(0, triangles[:, 0]), edges
     # great-circle edges bow toward the pole: tan(extreme latitude) = tan(vertex latitude) / cos(half the
     # longitude span) bounds the rows an edge reaches. Only a triangle spanning half the longitudes or more
     # can contain a pole (its vertices lie in no half-circle): those few are tested, and searched from the
@@ -167,10 +172,13 @@ def _rasterise(vertices, row, col, colour, triangles, directions, height: int, w
     box_cols = cols[tri]
     pixel = ((i0[tri].long() + local // box_cols) * width
              + torch.remainder(j0[tri].long() + local % box_cols, width))
-    hit, distance, u, v = _hits(directions[pixel], v0[tri], e1[tri], e2[tri])
-    tri, pixel, u, v = tri[hit], pixel[hit], u[hit], v[hit]
+    hit, distance, u, v = _hits(directions.index_select(0, pixel), v0.index_select(0, tri),
+                                e1.index_select(0, tri), e2.index_select(0, tri))
+    found = torch.nonzero(hit).view(-1)
+    tri, pixel, u, v = (x.index_select(0, found) for x in (tri, pixel, u, v))
+    corners = colour.index_select(0, triangles.index_select(0, tri).view(-1)).view(-1, 3, 3)
     weights = torch.stack([1 - u - v, u, v], -1)
-    return pixel, distance[hit], torch.einsum("fv,fvc->fc", weights, colour[triangles[tri]])
+    return pixel, distance.index_select(0, found), torch.einsum("fv,fvc->fc", weights, corners)
 
 
 def _hits(direction, v0, e1, e2, eps: float = 1e-6):
@@ -196,26 +204,25 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     query = torch.as_tensor(np.asarray(position, dtype=np.float64))
     keys, depths, colours = [], [], []
     for slot, k in enumerate(np.asarray(probes).tolist()):
-        valid = geometry.valid[k]
+        valid, sky = geometry.surface_pixels[k], geometry.sky_pixels[k]
         relative = (geometry.points[k] - query).float()
         row, col, distance = _latlong(relative, height, width)
         colour = geometry.colours[k]
-        pixel, depth, radiance = _rasterise(relative, row, col, colour, geometry.triangles[k],
+        pixel, depth, radiance = _rasterise(relative, row, col, colour, geometry.triangles[k], geometry.edges[k],
                                             geometry.directions, height, width)
         # point splats of every surface pixel, behind the mesh; the sky where the probe saw it, at infinity
-        splat = (row[valid].long().clamp(max=height - 1) * width
-                 + torch.remainder(col[valid].floor().long(), width))
-        sky = ~valid
-        sky_pixel = torch.nonzero(sky).view(-1)
-        keys.append(slot * pixels + torch.cat([pixel, splat, sky_pixel]))
-        depths.append(torch.cat([depth, distance[valid] * (1 + SPLAT_STEPS * math.pi / height),
-                                 torch.full((int(sky.sum()),), math.inf)]))
-        colours.append(torch.cat([radiance, colour[valid], colour[sky]]))
+        splat = (row.index_select(0, valid).long().clamp(max=height - 1) * width
+                 + torch.remainder(col.index_select(0, valid).floor().long(), width))
+        keys.append(slot * pixels + torch.cat([pixel, splat, sky]))
+        depths.append(torch.cat([depth, distance.index_select(0, valid) * (1 + SPLAT_STEPS * math.pi / height),
+                                 torch.full((len(sky),), math.inf)]))
+        colours.append(torch.cat([radiance, colour.index_select(0, valid), colour.index_select(0, sky)]))
     key, depth, colour = torch.cat(keys), torch.cat(depths), torch.cat(colours)
     zbuffer = torch.full((count * pixels,), math.inf).scatter_reduce_(0, key, depth, "amin")
-    nearest = depth <= zbuffer[key]
-    hits = torch.bincount(key[nearest], minlength=count * pixels).float()
-    summed = torch.zeros(count * pixels, 3).index_add_(0, key[nearest], colour[nearest])
+    nearest = torch.nonzero(depth <= zbuffer.index_select(0, key)).view(-1)
+    key, colour = key.index_select(0, nearest), colour.index_select(0, nearest)
+    hits = torch.bincount(key, minlength=count * pixels).float()
+    summed = torch.zeros(count * pixels, 3).index_add_(0, key, colour)
     covered = hits > 0
     warped = summed / hits.clamp(min=1)[:, None]
     zbuffer, covered = zbuffer.view(count, pixels), covered.view(count, pixels)
