@@ -19,6 +19,7 @@ speed:
   repeats: 200
   full_size_height: 256
   full_size_repeats: 10
+  full_size_depth_methods: false  # the warp at 512 x 256 takes 0.1-6 s a call on 2 cores (README): too slow here
   loop_frames: 48
   frame_size: 128
   variants: []             # the trade-off sweep of other CNN sizes: config/sweep.yaml

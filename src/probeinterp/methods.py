@@ -21,6 +21,7 @@ from .triangulation import Triangulation
 PROBE_METHODS = ("idw", "barycentric", "nearest")
 CNN_METHODS = MODELS
 METHODS = CNN_METHODS + (REPROJECT,) + PROBE_METHODS
+DEPTH_AWARE = (REPROJECT, "cnn3")  # the methods that warp probes with their depth
 NOISE_FLOOR = "noise_floor"  # not a method: a second render of the truth, scored like one (RepeatRender)
 
 

@@ -81,15 +81,23 @@ class ProbeGeometry:
         points = np.asarray(positions, dtype=np.float64)[:, None] + np.where(np.isfinite(depths), depths, 0)[..., None] * directions
         self.points = torch.from_numpy(points)  # float64: points 1 km from the origin keep millimetres
         self.colours = torch.from_numpy(np.ascontiguousarray(maps, dtype=np.float32).reshape(n, h * w, 3))
-        self.triangles = [torch.from_numpy(mesh_triangles(np.asarray(positions[k], dtype=np.float64),
-                                                          points[k].reshape(h, w, 3), depths[k].reshape(h, w),
-                                                          np.asarray(normals[k], dtype=np.float64)))
-                          for k in range(n)]
         self.surface_pixels = [torch.nonzero(v).view(-1) for v in self.valid]
         self.sky_pixels = [torch.nonzero(~v).view(-1) for v in self.valid]
-        # the triangles' edges do not depend on the query: computed once (float32 is ample for an edge)
-        self.edges = [((self.points[k][t[:, 1]] - self.points[k][t[:, 0]]).float(),
-                       (self.points[k][t[:, 2]] - self.points[k][t[:, 0]]).float()) for k, t in enumerate(self.triangles)]
+        self._meshes: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
+
+    def mesh(self, k: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Probe k's (triangles (t, 3), edges e1, e2 (t, 3) in world space), built on first use: a query
+        touches three probes, and the edges do not depend on it (float32 is ample for an edge)."""
+        if k not in self._meshes:
+            h, w = self.height, self.width
+            points = self.points[k].numpy()
+            triangles = torch.from_numpy(mesh_triangles(self.positions[k].numpy(), points.reshape(h, w, 3),
+                                                        self.depths[k].reshape(h, w).astype(np.float64),
+                                                        self.normals[k].reshape(h, w, 3).astype(np.float64)))
+            corner = self.points[k][triangles[:, 0]]
+            self._meshes[k] = (triangles, (self.points[k][triangles[:, 1]] - corner).float(),
+                               (self.points[k][triangles[:, 2]] - corner).float())
+        return self._meshes[k]
 
 
 def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -145,7 +153,7 @@ def _rasterise(vertices, row, col, colour, triangles, edges, directions, height:
     # great-circle edges bow toward the pole: tan(extreme latitude) = tan(vertex latitude) / cos(half the
     # longitude span) bounds the rows an edge reaches. Only a triangle spanning half the longitudes or more
     # can contain a pole (its vertices lie in no half-circle): those few are tested, and searched from the
-    # pole they contain (or wholly, if neither), across every column.
+    # pole across every column.
     half_span = (c.max(1).values - c.min(1).values) * (math.pi / width)
     lat = math.pi / 2 - r * (math.pi / height)
     reach = torch.cos(half_span).clamp(min=1e-6)
@@ -156,10 +164,14 @@ def _rasterise(vertices, row, col, colour, triangles, edges, directions, height:
     if len(wide):
         pole = [_hits(torch.tensor([0.0, sign, 0.0]).expand(len(wide), 3), v0[wide], e1[wide], e2[wide])[0]
                 for sign in (1.0, -1.0)]
+        # a wide triangle that contains neither pole lies near one (its edges bow toward it): search from
+        # that pole; only one straddling the equator is searched wholly
         neither = ~(pole[0] | pole[1])
-        north[wide], south[wide] = pole[0] | neither, pole[1] | neither
-    lo = torch.where(north, 0.0, (math.pi / 2 - top) * (height / math.pi) - 0.5)
-    hi = torch.where(south, float(height), (math.pi / 2 - bottom) * (height / math.pi) + 0.5)
+        upper, lower = (lat[wide] > 0).all(1), (lat[wide] < 0).all(1)
+        north[wide] = pole[0] | (neither & ~lower)
+        south[wide] = pole[1] | (neither & ~upper)
+    lo = torch.where(north, 0.0, (math.pi / 2 - top) * (height / math.pi))
+    hi = torch.where(south, float(height), (math.pi / 2 - bottom) * (height / math.pi))
     i0, i1 = torch.ceil(lo - 0.5).clamp(min=0), torch.floor(hi - 0.5).clamp(max=height - 1)
     full = north | south
     j0 = torch.where(full, 0.0, torch.ceil(c.min(1).values - 0.5))
@@ -208,7 +220,8 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
         relative = (geometry.points[k] - query).float()
         row, col, distance = _latlong(relative, height, width)
         colour = geometry.colours[k]
-        pixel, depth, radiance = _rasterise(relative, row, col, colour, geometry.triangles[k], geometry.edges[k],
+        triangles, *edges = geometry.mesh(k)
+        pixel, depth, radiance = _rasterise(relative, row, col, colour, triangles, edges,
                                             geometry.directions, height, width)
         # point splats of every surface pixel, behind the mesh; the sky where the probe saw it, at infinity
         splat = (row.index_select(0, valid).long().clamp(max=height - 1) * width

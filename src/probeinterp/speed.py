@@ -85,12 +85,13 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float) ->
 
 
 def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure: float, repeats: int,
-                full_height: int, full_repeats: int) -> list[dict]:
-    """Timing rows of every method at the trained map size and, with twins, at `full_height`."""
+                full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = ()) -> list[dict]:
+    """Timing rows of every method at the trained map size and, with twins, at `full_height` (except the
+    methods named in `full_size_skip`)."""
     rows = []
     for name, method in methods.items():
         timings = [(method, repeats)]
-        if full_height != method.map_height:
+        if full_height != method.map_height and name.split("@")[0] not in full_size_skip:
             timings.append((method.resized(full_height), full_repeats))
         for timed, count in timings:
             height = timed.map_height

@@ -6,7 +6,7 @@ from PIL import Image
 from probeinterp.capture import PanoramaRenderer
 from probeinterp.config import load_scene
 from probeinterp.logs import logged
-from probeinterp.methods import CNN_METHODS, load_methods
+from probeinterp.methods import CNN_METHODS, DEPTH_AWARE, load_methods
 from probeinterp.render_loop import RealtimeProbe, loop_path, measure
 from probeinterp.speed import timing_rows
 from probeinterp.tables import write_table
@@ -24,8 +24,9 @@ with logged(snakemake.log[0]):
     path = loop_path(points, speed["loop_frames"])
 
     timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
+    depth_aware = () if speed["full_size_depth_methods"] else DEPTH_AWARE
     timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],
-                         speed["full_size_repeats"])
+                         speed["full_size_repeats"], depth_aware)
     write_table(pd.DataFrame(timing), snakemake.output.timing, index=["method", "variant"], columns="map_size",
                 values="total_ms")
 
