@@ -16,7 +16,7 @@ training:
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, gradient_weight: 0.5}
 evaluation: {bootstrap_samples: 2000}
 speed:
-  repeats: 200
+  repeats: 100
   full_size_height: 256
   full_size_repeats: 10
   full_size_depth_methods: false  # the warp at 512 x 256 takes 0.1-6 s a call on 2 cores (README): too slow here
