@@ -48,8 +48,7 @@ class Warp:
     All maps are (height, width, ...) at the query's resolution; the probe axis comes first."""
 
     colours: torch.Tensor    # (3, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)
-    covered: torch.Tensor    # (3, h, w) the probe's mesh, splats or sky reach the pixel
-    agrees: torch.Tensor     # (3, h, w) ... and its surface is the nearest of all probes' (it is blended)
+    agrees: torch.Tensor     # (3, h, w) the probe covers the pixel and its surface is the nearest of all (blended)
     depth: torch.Tensor      # (h, w) distance from the query to the nearest surface (+inf: sky or hole)
     hole: torch.Tensor       # (h, w) no probe covers the pixel: filled from the IDW blend
     idw: torch.Tensor        # (h, w, 3) the plain IDW blend, the hole fill
@@ -248,8 +247,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     idw_flat = idw.reshape(pixels, 3)
     result = torch.where(hole[:, None], idw_flat, mixed)
     shape = (height, width)
-    return Warp(colours=warped.view(count, *shape, 3), covered=covered.view(count, *shape),
-                agrees=agrees.view(count, *shape), depth=torch.where(hole, math.inf, near).view(shape),
+    return Warp(colours=warped.view(count, *shape, 3), agrees=agrees.view(count, *shape), depth=torch.where(hole, math.inf, near).view(shape),
                 hole=hole.view(shape), idw=idw_flat.view(*shape, 3), result=result.view(*shape, 3))
 
 
@@ -308,7 +306,7 @@ class Reprojection:
         factor = height / g.height
         rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
         cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
-        depths = np.where(g.valid.numpy(), g.depths, np.inf).reshape(-1, g.height, g.width)[:, rows][:, :, cols]
+        depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
         normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
         maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
         return Reprojection(ProbeGeometry(maps, depths, normals, g.positions.numpy()), self.triangulation,

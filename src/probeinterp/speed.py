@@ -90,12 +90,13 @@ def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure:
     methods named in `full_size_skip`)."""
     rows = []
     for name, method in methods.items():
+        base = name.split("@")[0]  # "<method>@fast": the optimised variant of the same method
         timings = [(method, repeats)]
-        if full_height != method.map_height and name.split("@")[0] not in full_size_skip:
+        if full_height != method.map_height and base not in full_size_skip:
             timings.append((method.resized(full_height), full_repeats))
         for timed, count in timings:
             height = timed.map_height
-            rows.append({"scene": scene_name, "method": name.split("@")[0], "variant": timed.variant,
+            rows.append({"scene": scene_name, "method": base, "variant": timed.variant,
                          "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
                          "repeats": count, "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
                          "threads": torch.get_num_threads(),

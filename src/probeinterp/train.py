@@ -44,6 +44,7 @@ class Batches:
     model: str
     device: torch.device
     features: np.ndarray | None = None  # CNN3's warp features, (n, channels, h, w), stored like the targets
+    # (uint8 for LDR, float16 otherwise: dataset.pack_reprojected), so `scale` applies to them too
 
     def __post_init__(self):
         self.scale = 1 / 255.0 if self.data.encoding == "ldr" else 1.0
@@ -62,7 +63,7 @@ class Batches:
         if self.model == "cnn1":
             return (self.coords[index],)
         if self.model == "cnn3":
-            return (self.features[index].float() * (1 / 255.0 if self.features.dtype == torch.uint8 else 1.0),)
+            return (self.features[index].float() * self.scale,)
         return self.probe_maps[self.triangles[index]].float() * self.scale, self.weights[index]
 
     def target(self, index: torch.Tensor) -> torch.Tensor:

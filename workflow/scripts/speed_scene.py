@@ -24,9 +24,9 @@ with logged(snakemake.log[0]):
     path = loop_path(points, speed["loop_frames"])
 
     timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
-    depth_aware = () if speed["full_size_depth_methods"] else DEPTH_AWARE
+    full_size_skip = () if speed["full_size_depth_methods"] else DEPTH_AWARE
     timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],
-                         speed["full_size_repeats"], depth_aware)
+                         speed["full_size_repeats"], full_size_skip)
     write_table(pd.DataFrame(timing), snakemake.output.timing, index=["method", "variant"], columns="map_size",
                 values="total_ms")
 
