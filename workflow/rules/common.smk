@@ -118,4 +118,5 @@ def get_final_outputs():
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),
         "results/figures/tradeoff.png",
         "results/figures/smoothness.png",
+        *expand("results/{scene}/models/{model}.onnx", scene=SCENES, model=MODELS),
     ]
