@@ -51,3 +51,21 @@ def test_predict_reproject_from_probes_with_geometry_and_a_clear_error_without(t
     from probeinterp.panorama import PanoramaError
     with pytest.raises(PanoramaError, match="P1.exr.*no probe geometry"):
         main(["predict", str(scene_dir), "--method", "reproject", "--at", "1", "1", "1", "--out", str(tmp_path / "x.exr")])
+
+
+def test_predict_writes_the_ggx_chain_and_cube_faces_an_engine_loads(tmp_path):
+    from probeinterp.prefilter import read_prefiltered_exr
+
+    scene_dir = tmp_path / "results" / "lobby"
+    probes = {"P0": [0.0, 0.0], "P1": [4.0, 0.0], "P2": [0.0, 4.0]}
+    Triangulation.build({k: np.array(v) for k, v in probes.items()}).to_json(scene_dir / "triangulation.json")
+    for name, (x, z) in probes.items():
+        write_exr(scene_dir / "probes" / f"{name}.exr", np.full((16, 32, 3), 0.25, np.float32), [x, 1, z])
+    assert main(["predict", str(scene_dir), "--method", "idw", "--at", "1", "1", "1", "--out",
+                 str(tmp_path / "map.exr"), "--roughness", "0", "0.5", "1", "--cubemap"]) == 0
+    chain, roughness = read_prefiltered_exr(tmp_path / "map.ggx.exr")
+    assert roughness.tolist() == [0.0, 0.5, 1.0] and [c.shape for c in chain] == [(16, 32, 3), (8, 16, 3), (8, 16, 3)]
+    cube, _ = read_prefiltered_exr(tmp_path / "map.cube.exr")
+    assert [c.shape for c in cube] == [(6, 8, 8, 3), (6, 4, 4, 3), (6, 4, 4, 3)]
+    for level in chain + cube:  # a constant world stays constant at every roughness (half-float storage)
+        np.testing.assert_allclose(level, 0.25, rtol=1e-3)

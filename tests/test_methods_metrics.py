@@ -229,3 +229,21 @@ def test_paired_difference_counts_only_points_beyond_the_noise_floor():
     assert result["points_better"] == 1 and result["points_worse"] == 2  # -0.5 is within the floor
     assert result["vs_idw_ci95_low"] < 0.125 < result["vs_idw_ci95_high"]
     assert paired_difference(values, "cnn1", None, 500)["points_better"] == 2
+
+
+def test_rough_sphere_of_a_constant_world_is_that_constant_and_a_bright_spot_spreads(blends):
+    from probeinterp.render_loop import RoughSphereView, run_rough_loop
+
+    background = np.zeros((8, 16, 3), np.uint8)
+    constant = np.full((16, 32, 3), 0.3, np.float32)
+    view = RoughSphereView(33, 16, background, 0.5, [0.0, 0.5, 1.0])
+    frame = view.shade_radiance(constant, 0.0)
+    assert (frame[view.inside] == to_ldr(constant[:1, :1], 0.0)[0, 0]).all()
+    # a bright texel behind the camera: the mirror shows it at the centre pixel only, the rough sphere around it
+    spot = np.zeros((16, 32, 3), np.float32)
+    spot[direction_to_pixel((0, 0, -1), 16, 32)] = 50.0
+    mirror = MirrorSphereView(33, 16, background).shade(to_ldr(spot, 0.0))
+    rough = view.shade_radiance(spot, 0.0)
+    assert (rough[view.inside].max(axis=1) > 0).sum() > 4 * (mirror[view.inside].max(axis=1) > 0).sum()
+    fps, frames = run_rough_loop(blends["idw"], np.array([[3.0, 1, 4], [4.0, 1, 3]]), view, 0.0)
+    assert fps > 0 and len(frames) == 2 and frames[0].shape == (33, 33, 3)

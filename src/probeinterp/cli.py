@@ -1,6 +1,7 @@
 """Command line: predict an environment map at a point of a trained scene, without Snakemake.
 
     probeinterp predict results/building --method cnn1 --at -128 6 128 --out map.exr
+    probeinterp predict results/building --at -128 6 128 --out map.exr --roughness 0 0.25 0.5 1 --cubemap
     probeinterp bench-train --height 64 --width 32
     probeinterp bench-infer results/*/models/cnn1.pt --height 256
 """
@@ -14,6 +15,7 @@ from . import bench
 from .config import read_yaml
 from .methods import METHODS, load_methods
 from .panorama import to_ldr, write_exr
+from .prefilter import DEFAULT_SAMPLES, write_engine_maps
 from .triangulation import Triangulation
 
 
@@ -40,7 +42,14 @@ def predict(args: argparse.Namespace) -> int:
         Image.fromarray(to_ldr(hdr, scene_exposure(args, scene_dir))).save(out)
     else:
         write_exr(out, hdr, args.at)
-    print(f"{args.method} at {args.at} -> {out}")
+    written = [out]
+    if args.roughness or args.cubemap:
+        # the cube alone (no --roughness) is the mirror map's: one level of roughness 0
+        ggx = out.with_suffix(".ggx.exr") if args.roughness else None
+        cube = out.with_suffix(".cube.exr") if args.cubemap else None
+        write_engine_maps(hdr, args.at, ggx, cube, args.roughness or [0.0], args.samples, args.cube_size)
+        written += [path for path in (ggx, cube) if path is not None]
+    print(f"{args.method} at {args.at} -> {', '.join(map(str, written))}")
     return 0
 
 
@@ -55,6 +64,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help=".exr (HDR) or .png (LDR with --exposure)")
     p.add_argument("--exposure", type=float, default=None, help="stops for the PNG (default: the scene file's)")
     p.add_argument("--scenes-dir", default="scenes", help="where the scene files are (for the default exposure)")
+    p.add_argument("--roughness", nargs="+", type=float, metavar="R",
+                   help="also write <out>.ggx.exr: the GGX-prefiltered mip chain, one part per roughness "
+                        "(perceptual, alpha = R^2), level k at height h / 2^k")
+    p.add_argument("--cubemap", action="store_true",
+                   help="also write <out>.cube.exr: the map (or each --roughness level) as six cube faces, "
+                        "OpenGL / Unity order +X -X +Y -Y +Z -Z stacked top to bottom")
+    p.add_argument("--cube-size", type=int, default=None, help="cube face size of level 0 (default: width / 4)")
+    p.add_argument("--samples", type=int, default=DEFAULT_SAMPLES, help="GGX samples per texel")
     p.set_defaults(run=predict)
     b = commands.add_parser("bench-train", help="training samples/s under each speed option", add_help=False)
     b.set_defaults(run=lambda a: bench.main(a.rest) or 0)

@@ -82,6 +82,9 @@ def validate_config(config: dict, source: str = "config") -> dict:
         if height % variant["height"]:
             raise ConfigError(f"{source}: speed.variants.{k}.height: {variant['height']} does not divide "
                               f"render.height {height}")
+    roughness = config["engine"]["roughness"]
+    if any(b <= a for a, b in zip(roughness, roughness[1:])):
+        raise ConfigError(f"{source}: engine.roughness: {roughness} must increase strictly (one mip level each)")
     return config
 
 

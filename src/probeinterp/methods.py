@@ -66,6 +66,10 @@ class ProbeBlend:
     def to_image(self, output: np.ndarray, exposure: float) -> np.ndarray:
         return to_ldr(output, exposure)
 
+    def to_radiance(self, output: np.ndarray) -> np.ndarray:
+        """The linear HDR map (h, w, 3) of an output of `run`: the blend is one already."""
+        return output
+
     def predict(self, position) -> np.ndarray:
         return self.run(self.prepare(position))
 
@@ -167,9 +171,12 @@ class CNNMethod:
         """The first map of a network output as an LDR image (`exposure` is the model's own)."""
         return self.to_images(output[:1])[0]
 
+    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
+        """The first map of a network output as linear HDR radiance (h, w, 3)."""
+        return decode(output[0].float().cpu().numpy(), self.exposure, self.encoding)
+
     def predict(self, position) -> np.ndarray:
-        unit = self.run(self.prepare(position))[0].float().cpu().numpy()
-        return decode(unit, self.exposure, self.encoding)
+        return self.to_radiance(self.run(self.prepare(position)))
 
 
 class RepeatRender:

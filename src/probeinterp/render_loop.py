@@ -2,6 +2,11 @@
 method for the environment map at the sphere's position and shades the sphere by reflection lookup,
 composited over a fixed background. Measures frames per second (paper Table 13) and how smoothly each
 method's map changes from frame to frame against ground truth rendered along the same path.
+
+A second loop shades a rough sphere: every frame's map is GGX-prefiltered (a moving probe's map changes
+every frame, so its chain must be rebuilt every frame) and each pixel reads the chain at the sphere's
+roughness along its reflection direction, as an engine's split-sum specular does (the BRDF's
+Fresnel-and-shadowing scale is left out: it does not depend on the map).
 """
 from __future__ import annotations
 
@@ -10,6 +15,7 @@ import time
 import numpy as np
 
 from .panorama import direction_to_pixel, to_ldr
+from .prefilter import DEFAULT_SAMPLES, prefilter_ggx, sample_chain
 
 
 def path_through(points: list[np.ndarray], frames: int) -> np.ndarray:
@@ -45,7 +51,8 @@ class MirrorSphereView:
         normal = np.stack([-x, y, -nz], axis=-1)
         view = np.array([0.0, 0.0, 1.0])
         reflected = view - 2.0 * (normal @ view)[..., None] * normal
-        self.rows, self.cols = direction_to_pixel(reflected[self.inside], map_height, 2 * map_height)
+        self.directions = reflected[self.inside]
+        self.rows, self.cols = direction_to_pixel(self.directions, map_height, 2 * map_height)
         # the background: the view straight ahead (+z) through a 90 degree pinhole, looked up once
         ahead = np.stack([-u, v, np.ones_like(u)], axis=-1)
         b_rows, b_cols = direction_to_pixel(ahead, background.shape[0], background.shape[1])
@@ -55,6 +62,35 @@ class MirrorSphereView:
         frame = self.background.copy()
         frame[self.inside] = ldr_map[self.rows, self.cols]
         return frame
+
+
+class RoughSphereView(MirrorSphereView):
+    """The same camera and sphere, rough: a frame prefilters the map into a GGX chain of `chain_roughness`
+    levels and reads it at `roughness` along each pixel's reflection direction."""
+
+    def __init__(self, size: int, map_height: int, background: np.ndarray, roughness: float,
+                 chain_roughness: list[float], samples: int = DEFAULT_SAMPLES):
+        super().__init__(size, map_height, background)
+        self.roughness, self.chain_roughness, self.samples = roughness, list(chain_roughness), samples
+
+    def shade_radiance(self, hdr_map: np.ndarray, exposure: float) -> np.ndarray:
+        chain = prefilter_ggx(hdr_map, self.chain_roughness, self.samples)
+        frame = self.background.copy()
+        frame[self.inside] = to_ldr(sample_chain(chain, self.chain_roughness, self.directions, self.roughness), exposure)
+        return frame
+
+
+def run_rough_loop(method, path: np.ndarray, view: RoughSphereView, exposure: float, warm_up: bool = True):
+    """Render the rough-sphere loop with one method -> (frames per second, frames): each frame is the
+    method's map as radiance, its GGX chain and the sphere shaded from it."""
+    def frame(position):
+        return view.shade_radiance(method.to_radiance(method.run(method.prepare(position))), exposure)
+
+    if warm_up:
+        frame(path[0])
+    start = time.perf_counter()
+    frames = [frame(position) for position in path]
+    return len(path) / (time.perf_counter() - start), frames
 
 
 def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, keep_every: int = 0,
@@ -97,6 +133,9 @@ class RealtimeProbe:
     def to_image(self, output, exposure):
         return to_ldr(output, exposure)
 
+    def to_radiance(self, output):
+        return output
+
 
 def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
     """RMS LDR change between consecutive maps (len(maps) - 1 values)."""
@@ -123,12 +162,13 @@ def denoised(change: np.ndarray, noise: float) -> np.ndarray:
 
 
 def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
-            frame_size: int, strip_frames: int = 6, noise_positions: int = 8):
-    """Run the loop for the real-time probe and every method.
+            frame_size: int, rough: dict | None = None, strip_frames: int = 6, noise_positions: int = 8):
+    """Run the loop for the real-time probe and every method, then (with `rough` = {roughness, frames,
+    chain_roughness, samples}) the rough-sphere loop over `frames` positions evenly spaced along `path`.
 
     Returns (fps rows, smoothness rows, per-frame map change by method, strip of frames with one row per
-    method). The real-time probe's renders are the ground truth that smoothness is measured against, with
-    their noise (measured at `noise_positions` positions of the path) taken out; its first one is the
+    method and loop). The real-time probe's renders are the ground truth that smoothness is measured against,
+    with their noise (measured at `noise_positions` positions of the path) taken out; its first one is the
     background of every frame.
     """
     background = to_ldr(realtime.run(path[0]), exposure)
@@ -147,11 +187,23 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
         change = frame_changes(maps)
         excess = (truth_change if name == realtime.name else change) - truth_change
         changes[name] = change
-        fps_rows.append({"scene": scene_name, "method": name, "fps": fps, "frames": len(path), "map_size": map_size,
-                         "frame_size": f"{frame_size}x{frame_size}"})
+        fps_rows.append({"scene": scene_name, "method": name, "material": "mirror", "fps": fps, "frames": len(path),
+                         "map_size": map_size, "frame_size": f"{frame_size}x{frame_size}"})
         smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
                             "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),
                             "ground_truth_noise": noise, "ground_truth_raw_mean_change": float(raw_truth.mean())})
-    strip = np.concatenate([np.concatenate(frames[:strip_frames], axis=1) for _, _, frames in runs.values()], axis=0)
-    return fps_rows, smooth_rows, changes, strip
+    strips = [np.concatenate(frames[:strip_frames], axis=1) for _, _, frames in runs.values()]
+    if rough is not None:
+        rough_view = RoughSphereView(frame_size, background.shape[0], background, rough["roughness"],
+                                     rough["chain_roughness"], rough["samples"])
+        at = np.linspace(0, len(path) - 1, rough["frames"]).round().astype(int)
+        for name, method in [(realtime.name, realtime), *methods.items()]:
+            fps, frames = run_rough_loop(method, path[at], rough_view, exposure, warm_up=method is not realtime)
+            fps_rows.append({"scene": scene_name, "method": name, "material": f"rough {rough['roughness']:g} (GGX)",
+                             "fps": fps, "frames": len(at), "map_size": map_size,
+                             "frame_size": f"{frame_size}x{frame_size}"})
+            keep = np.linspace(0, len(frames) - 1, min(strip_frames, len(frames))).round().astype(int)
+            strips.append(np.concatenate([frames[k] for k in keep] + [np.zeros_like(frames[0])] *
+                                         (strip_frames - len(keep)), axis=1))
+    return fps_rows, smooth_rows, changes, np.concatenate(strips, axis=0)

@@ -295,6 +295,10 @@ class Reprojection:
     def to_image(self, output: np.ndarray, exposure: float) -> np.ndarray:
         return to_ldr(output, exposure)
 
+    def to_radiance(self, output: np.ndarray) -> np.ndarray:
+        """The linear HDR map of an output of `run`: the warp is one already."""
+        return output
+
     def predict(self, position) -> np.ndarray:
         return self.run(self.prepare(position))
 

@@ -13,6 +13,7 @@ GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
 FIGURE_METHODS = ["cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest"]
+PREFILTER_METHODS = config["engine"]["prefilter_methods"]
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
 # Snakemake lowers a rule's threads to --cores: a timing job asking for more than any machine has gets
@@ -85,17 +86,6 @@ def get_variant_tables():
     ]
 
 
-def get_method_inputs(wildcards):
-    """What one method needs to predict: a trained model, or the probes and their triangulation."""
-    get_scene(wildcards)
-    if wildcards.method in MODELS:
-        return {"model": f"results/{wildcards.scene}/models/{wildcards.method}.pt"}
-    return {
-        "probes": f"results/{wildcards.scene}/probes",
-        "triangulation": f"results/{wildcards.scene}/triangulation.json",
-    }
-
-
 def get_all_method_inputs(wildcards):
     get_scene(wildcards)
     return {
@@ -119,4 +109,6 @@ def get_final_outputs():
         "results/figures/tradeoff.png",
         "results/figures/smoothness.png",
         *expand("results/{scene}/models/{model}.onnx", scene=SCENES, model=MODELS),
+        *expand("results/{scene}/prefiltered/{method}/{point}.cube.exr", scene=SCENES, method=PREFILTER_METHODS,
+                point=POINTS),
     ]

@@ -13,3 +13,23 @@ rule export_onnx:
         CONDA_ENV
     script:
         "../scripts/export_onnx.py"
+
+
+rule prefilter_points:
+    """What an engine loads at points A-D: each method's map as a GGX-prefiltered mip chain (latlong parts)
+    and as cube faces (OpenGL / Unity order)."""
+    input:
+        expand("results/{{scene}}/predictions/{method}/{point}.exr", method=PREFILTER_METHODS, point=POINTS),
+    output:
+        chains=expand("results/{{scene}}/prefiltered/{method}/{point}.ggx.exr", method=PREFILTER_METHODS, point=POINTS),
+        cubes=expand("results/{{scene}}/prefiltered/{method}/{point}.cube.exr", method=PREFILTER_METHODS, point=POINTS),
+    params:
+        engine=config["engine"],
+    log:
+        "results/logs/prefilter/{scene}.log",
+    benchmark:
+        "results/benchmarks/prefilter/{scene}.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/prefilter_points.py"

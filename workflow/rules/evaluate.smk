@@ -1,13 +1,15 @@
 rule predict:
-    """One method's environment maps at points A-D of a scene."""
+    """Every method's environment maps at points A-D of a scene (one job: the start-up is most of its time)."""
     input:
-        unpack(get_method_inputs),
+        unpack(get_all_method_inputs),
     output:
-        expand("results/{{scene}}/predictions/{{method}}/{point}.exr", point=POINTS),
+        expand("results/{{scene}}/predictions/{method}/{point}.exr", method=METHODS, point=POINTS),
+    params:
+        methods=METHODS,
     log:
-        "results/logs/predict/{scene}/{method}.log",
+        "results/logs/predict/{scene}.log",
     benchmark:
-        "results/benchmarks/predict/{scene}/{method}.tsv"
+        "results/benchmarks/predict/{scene}.tsv"
     conda:
         CONDA_ENV
     script:

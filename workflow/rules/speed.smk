@@ -14,6 +14,7 @@ rule speed_scene:
         methods=METHODS,
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
         render=config["render"],
+        engine=config["engine"],
     threads: WHOLE_MACHINE  # timings are taken with nothing else running
     log:
         "results/logs/speed/{scene}.log",

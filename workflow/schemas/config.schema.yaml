@@ -91,6 +91,14 @@ properties:
       full_size_depth_methods: {type: boolean, default: true, description: also time reproject and cnn3 at full_size_height (their warp costs seconds a call there in enclosed scenes on a CPU)}
       loop_frames: {type: integer, minimum: 3, default: 90, description: frames of the mirror-sphere render loop}
       frame_size: {type: integer, minimum: 16, default: 128}
+      rough_sphere:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: a second render loop whose sphere is rough, shaded from the GGX chain of each frame's map (prefiltered every frame, as a moving probe must be)
+        properties:
+          roughness: {type: number, minimum: 0, maximum: 1, default: 0.5, description: perceptual roughness of the sphere}
+          frames: {type: integer, minimum: 2, default: 12, description: frames of the loop (evenly spaced along the mirror loop's path)}
       variants:
         type: array
         default: []
@@ -104,6 +112,26 @@ properties:
             model: {enum: [cnn1, cnn2]}
             width: {type: integer, minimum: 4}
             height: {type: integer, minimum: 32, multipleOf: 32}
+  engine:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: what engines load, beside the latlong EXRs
+    properties:
+      roughness:
+        type: array
+        minItems: 1
+        default: [0.0, 0.25, 0.5, 0.75, 1.0]
+        items: {type: number, minimum: 0, maximum: 1}
+        description: perceptual roughness of each level of the GGX-prefiltered mip chain (alpha = roughness^2), strictly increasing
+      samples: {type: integer, minimum: 2, default: 64, description: GGX importance samples per texel}
+      cube_size: {type: integer, minimum: 1, description: cube face size of level 0 (default a quarter of the map width)}
+      prefilter_methods:
+        type: array
+        uniqueItems: true
+        items: {enum: [cnn1, cnn2, cnn3, reproject, idw, barycentric, nearest]}
+        default: [cnn1, cnn2, cnn3, reproject, idw, barycentric, nearest]
+        description: methods whose maps at points A-D are prefiltered and written as cube maps
   evaluation:
     type: object
     additionalProperties: false

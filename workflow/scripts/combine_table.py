@@ -13,8 +13,9 @@ with logged(snakemake.log[0]):
                     values="total_ms")
     elif metric == "coverage":
         write_table(frame, snakemake.output[0], index="scene", columns="set", values="share_outside")
-    elif metric in ("fps", "smoothness"):
-        value = "fps" if metric == "fps" else "max_excess"
-        write_table(frame, snakemake.output[0], index="method", columns="scene", values=value)
+    elif metric == "fps":
+        write_table(frame, snakemake.output[0], index=["material", "method"], columns="scene", values="fps")
+    elif metric == "smoothness":
+        write_table(frame, snakemake.output[0], index="method", columns="scene", values="max_excess")
     else:
         write_table(frame, snakemake.output[0], index=["scene", "point"], columns="method", values=metric)

@@ -1,5 +1,7 @@
 from pathlib import Path
 
+import torch
+
 from probeinterp.config import load_scene
 from probeinterp.evaluate import predict_points
 from probeinterp.logs import logged
@@ -7,9 +9,10 @@ from probeinterp.methods import load_methods
 from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
+    torch.set_num_threads(snakemake.threads)
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
-    name = snakemake.wildcards.method
-    models_dir = Path(snakemake.input.model).parent if "model" in snakemake.input.keys() else None
-    triangulation = Triangulation.from_json(snakemake.input.triangulation) if models_dir is None else None
-    method = load_methods([name], models_dir, snakemake.input.get("probes"), triangulation)[name]
-    predict_points(method, scene, Path(snakemake.output[0]).parent)
+    triangulation = Triangulation.from_json(snakemake.input.triangulation)
+    models_dir = Path(snakemake.input.models[0]).parent
+    methods = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation)
+    for name, method in methods.items():
+        predict_points(method, scene, Path(snakemake.output[0]).parent.parent / name)

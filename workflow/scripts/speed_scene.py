@@ -32,8 +32,10 @@ with logged(snakemake.log[0]):
 
     renderer = PanoramaRenderer(scene, render["height"], render["spp"], render["max_depth"], snakemake.threads)
     loop_methods = {**fast, **{k: v for k, v in plain.items() if k not in fast}}
+    engine = snakemake.params.engine
+    rough = dict(speed["rough_sphere"], chain_roughness=engine["roughness"], samples=engine["samples"])
     fps, smoothness, changes, strip = measure(scene.name, loop_methods, RealtimeProbe(renderer), path,
-                                              scene.exposure, speed["frame_size"])
+                                              scene.exposure, speed["frame_size"], rough)
     write_table(pd.DataFrame(fps), snakemake.output.fps)
     write_table(pd.DataFrame(smoothness), snakemake.output.smoothness)
     np.savez(snakemake.output.changes, **changes)
