@@ -14,6 +14,8 @@ training:
   cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
   cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
   cnn3: {width: 4, batch_size: 8, epochs: 2, lr: 0.002, gradient_weight: 0.5}
+compression: {pruning: {epochs: 1}}
+engine: {roughness: [0.0, 0.5, 1.0], samples: 16}
 evaluation: {bootstrap_samples: 200}
 speed:
   {repeats: 20, full_size_height: 64, full_size_repeats: 5, loop_frames: 12, frame_size: 32,

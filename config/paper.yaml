@@ -15,6 +15,7 @@ training:
   cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
   cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
   cnn3: {width: 24, batch_size: 16, epochs: 2048, lr: 0.001, gradient_weight: 0.5}
+compression: {pruning: {ratio: 0.25, epochs: 1024}}
 evaluation: {bootstrap_samples: 10000}
 speed:
   {repeats: 1000, full_size_height: 256, full_size_repeats: 1000, loop_frames: 300, frame_size: 256,

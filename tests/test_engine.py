@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from probeinterp import export
-from probeinterp.methods import CNNMethod
+from probeinterp.methods import CNNMethod, onnx_session
 from probeinterp.train import train
 
 
@@ -40,7 +40,7 @@ def test_exported_model_matches_torch_and_says_how_to_use_it(trained, tmp_path, 
     positions = np.array([[1.0, 1.0, 2.0], [7.5, 1.0, 3.3], [9.0, 1.0, 9.5]])
     inputs = method.prepare(positions)
     feed = {name: x.numpy() for name, x in zip(export.input_names(model), inputs)}
-    outputs = export.session(path).run(None, feed)[0]
+    outputs = onnx_session(path).run(None, feed)[0]
     np.testing.assert_allclose(outputs, method.run(inputs).numpy(), atol=1e-4)
 
 
@@ -57,3 +57,78 @@ def test_an_export_that_does_not_match_torch_is_refused_and_removed(trained, tmp
     with pytest.raises(export.ExportError, match="cnn1.onnx"):
         export.export_checked(trained / "cnn1.pt", tmp_path / "cnn1.onnx", tmp_path / "check.json")
     assert not (tmp_path / "cnn1.onnx").exists() and not (tmp_path / "check.json").exists()
+
+
+def _zero_weakest_channels(model: torch.nn.Module, keep: int) -> None:
+    """Zero every hidden convolution's filters beyond the first `keep` (and their batch norms' scale), so
+    that dropping exactly those channels cannot change the network's output."""
+    from probeinterp.compress import _convs
+
+    stacks = [(model.conv, "conv", True)] if hasattr(model, "conv") else [
+        (model.encoder, "encoder", False), (model.weights_conv, "weights_conv", False), (model.decoder, "decoder", True)]
+    modules = dict(model.named_modules())
+    with torch.no_grad():
+        for sequence, prefix, last_kept in stacks:
+            convs = _convs(sequence, prefix)
+            for conv, norm in convs[:-1] if last_kept else convs:
+                modules[conv].weight[keep:] = 0
+                modules[conv].bias[keep:] = 0
+                if norm is not None:
+                    modules[norm].weight[keep:] = 0
+                    modules[norm].bias[keep:] = 0
+
+
+@pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
+def test_pruning_drops_exactly_the_weakest_channels(trained, model_name):
+    """With the channels beyond `keep` made worthless, the pruned network gives the same maps: every slice,
+    including CNN2's decoder input (three copies of the shared encoder's channels, then the weight branch's),
+    takes the right channels."""
+    from probeinterp.compress import pruned_state
+    from probeinterp.models import build_model
+
+    method = CNNMethod.load(trained / f"{model_name}.pt")
+    _zero_weakest_channels(method.model, keep=5)
+    settings = method.settings
+    pruned = build_model(model_name, settings["height"], 5, settings["fc_out"], settings["in_features"])
+    pruned.load_state_dict(pruned_state(model_name, method.model, 5))  # strict: the same architecture at width 5
+    pruned.eval()
+    inputs = method.prepare(method.check_positions())
+    with torch.no_grad():
+        np.testing.assert_allclose(pruned(*inputs).numpy(), method.run(inputs).numpy(), atol=1e-5)
+
+
+def test_pruned_variant_continues_from_the_snapshot_for_the_remaining_epochs(dataset, tmp_path):
+    from probeinterp.compress import pruned_initial
+
+    summary = train("cnn1", dataset, tmp_path / "cnn1.pt", width=8, fc_out=64, batch_size=5, epochs=6, lr=2e-3,
+                    threads=1, progress=False, snapshot_epoch=4, snapshot_path=tmp_path / "snap.pt")
+    snapshot = torch.load(tmp_path / "snap.pt", weights_only=False)
+    assert snapshot["summary"] == {"epochs": 4, "snapshot": True} and summary["epochs"] == 6
+    width, initial = pruned_initial(tmp_path / "snap.pt", 0.25)
+    assert width == 6
+    train("cnn1", dataset, tmp_path / "pruned.pt", width=width, fc_out=64, batch_size=5, epochs=2, lr=2e-3,
+          threads=1, progress=False, initial=initial)
+    pruned = CNNMethod.load(tmp_path / "pruned.pt")
+    assert pruned.settings["width"] == 6 and "snap.pt pruned to width 6" in pruned.settings["initial"]
+    with pytest.raises(Exception, match="snapshot epoch 6"):
+        train("cnn1", dataset, tmp_path / "x.pt", width=8, fc_out=64, batch_size=5, epochs=6, lr=2e-3, threads=1,
+              progress=False, snapshot_epoch=6, snapshot_path=tmp_path / "x_snap.pt")
+
+
+@pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
+def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, tmp_path, model_name, dataset):
+    from probeinterp.compress import quantize_checked
+    from probeinterp.methods import OnnxRuntimeMethod
+
+    model = trained / f"{model_name}.pt"
+    export.export_checked(model, tmp_path / "fp32.onnx", tmp_path / "fp32.json")
+    report = quantize_checked(model, tmp_path / "fp32.onnx", dataset, tmp_path / "int8.onnx", tmp_path / "int8.json")
+    graph = onnx.load(str(tmp_path / "int8.onnx"))
+    assert max(o.version for o in graph.opset_import if o.domain in ("", "ai.onnx")) <= 15
+    assert {"QuantizeLinear", "DequantizeLinear"} <= {node.op_type for node in graph.graph.node}
+    assert report["calibration_positions"] == 25 and report["mean_ldr_difference"] < 2.0
+    method = OnnxRuntimeMethod(CNNMethod.load(model), tmp_path / "int8.onnx", "int8",
+                               calibration=np.array([[2.0, 1.0, 3.0], [6.0, 1.0, 7.0]]))
+    assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
+    twin = method.resized(64)
+    assert twin.variant == "onnxruntime int8" and twin.to_image(twin.run(twin.prepare([3.0, 1.0, 4.0]))).shape == (64, 128, 3)

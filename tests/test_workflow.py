@@ -84,13 +84,24 @@ def test_mini_dag_builds(workdir):
     assert (results / "building" / "reprojected.npz").is_file()
     fps = pd.read_csv(results / "tables" / "fps.csv")
     assert set(fps["method"]) == methods | {"realtime_probe"}
-    assert (fps["fps"] > 0).all()
+    assert (fps["fps"] > 0).all() and set(fps["material"]) == {"mirror", "rough 0.5 (GGX)"}
+    compression = pd.read_csv(results / "tables" / "compression.csv")
+    assert len(compression) == 2 * 2 * 6 and compression["heldout_mse"].notna().all()
+    assert {"onnxruntime int8", "pruned w6"} <= set(compression["variant"])
+    assert (compression["full_total_vs_idw"] > 0).all()
+    for scene in ("building", "corridor"):
+        for model in ("cnn1", "cnn2", "cnn3"):
+            assert (results / scene / "models" / f"{model}.onnx").stat().st_size > 1000
+        for model in ("cnn1", "cnn2"):
+            assert (results / scene / "models" / f"{model}_int8.onnx").is_file()
+        assert len(list((results / scene / "prefiltered").glob("*/*.cube.exr"))) == 7 * 4
     timing = pd.read_csv(results / "tables" / "timing.csv")
     assert {"total_ms", "predict_ms", "device", "threads", "batch_size", "map_size"} <= set(timing.columns)
     assert timing["device"].str.startswith("cpu: ").all()
     assert set(timing["map_size"]) == {"64x32", "128x64"}  # the trained size and the full-size twins
     tradeoff = pd.read_csv(results / "tables" / "tradeoff.csv")
-    assert len(tradeoff) == 2 * len(methods) + 1  # every method of both scenes, and the one variant
+    # every method of both scenes, the one variant and 4 compressed variants of CNN1 and CNN2
+    assert len(tradeoff) == 2 * len(methods) + 1 + 2 * 2 * 4
     assert tradeoff[["total_ms", "predict_ms", "heldout_mse", "heldout_flip", "heldout_lpips"]].notna().all().all()
     smoothness = pd.read_csv(results / "tables" / "smoothness.csv")
     assert (smoothness["ground_truth_noise"] > 0).all()

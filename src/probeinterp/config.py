@@ -82,6 +82,11 @@ def validate_config(config: dict, source: str = "config") -> dict:
         if height % variant["height"]:
             raise ConfigError(f"{source}: speed.variants.{k}.height: {variant['height']} does not divide "
                               f"render.height {height}")
+    pruning_epochs = config["compression"]["pruning"]["epochs"]
+    for model in ("cnn1", "cnn2", "cnn3"):  # every model keeps a snapshot that many epochs before its end
+        if config["training"][model]["epochs"] <= pruning_epochs:
+            raise ConfigError(f"{source}: compression.pruning.epochs ({pruning_epochs}) must be below "
+                              f"training.{model}.epochs ({config['training'][model]['epochs']})")
     roughness = config["engine"]["roughness"]
     if any(b <= a for a, b in zip(roughness, roughness[1:])):
         raise ConfigError(f"{source}: engine.roughness: {roughness} must increase strictly (one mip level each)")

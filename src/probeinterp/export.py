@@ -11,12 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import onnx
-import onnxruntime
 import torch
 
 from .atomic import atomic_path, write_text
 from .dataset import LOG_SCALE
-from .methods import CNNMethod
+from .methods import CNNMethod, onnx_session
 from .panorama import DEPTH_CONVENTION
 from .reproject import FEATURE_CHANNELS
 
@@ -90,19 +89,12 @@ def export_onnx(method: CNNMethod, path: str | Path) -> None:
         onnx.save(model, str(tmp))
 
 
-def session(path: str | Path, threads: int = 1) -> onnxruntime.InferenceSession:
-    options = onnxruntime.SessionOptions()
-    options.intra_op_num_threads = threads
-    options.inter_op_num_threads = 1
-    return onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-
-
 def compare_with_torch(method: CNNMethod, path: str | Path, positions: np.ndarray) -> dict:
     """Run the ONNX file and the torch network at `positions`; the difference of their LDR maps (0-255
     levels, through the method's own conversion) and of their raw outputs."""
     inputs = method.prepare(positions)
     reference = method.run(inputs).float()
-    outputs = session(path).run(None, {name: x.numpy() for name, x in zip(input_names(method.name), inputs)})[0]
+    outputs = onnx_session(path).run(None, {name: x.numpy() for name, x in zip(input_names(method.name), inputs)})[0]
     exported = torch.from_numpy(outputs)
     ldr = np.abs(method.to_images(reference).astype(np.int16) - method.to_images(exported).astype(np.int16))
     return {"model": method.name, "opset": OPSET, "positions": len(positions),

@@ -179,6 +179,80 @@ class CNNMethod:
         return self.to_radiance(self.run(self.prepare(position)))
 
 
+def onnx_session(path: str | Path, threads: int | None = None):
+    """An ONNX Runtime CPU session with torch's thread count and no spinning threads (idle ORT threads that
+    spin would take the cores from torch code running between calls)."""
+    import onnxruntime
+
+    options = onnxruntime.SessionOptions()
+    options.intra_op_num_threads = threads or torch.get_num_threads()
+    options.inter_op_num_threads = 1
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    return onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+
+class OnnxRuntimeMethod:
+    """A trained CNN's exported ONNX file (fp32 or int8) run by ONNX Runtime; inputs and the conversion of
+    its maps are its torch model's (`base`), so both are measured the same way."""
+
+    def __init__(self, base: CNNMethod, onnx_path: str | Path, precision: str,
+                 calibration: np.ndarray | None = None):
+        """`calibration`: positions a timing twin's int8 model is calibrated at (see resized)."""
+        from .export import input_names
+
+        self.base, self.path, self.precision, self.calibration = base, Path(onnx_path), precision, calibration
+        self.name, self.settings, self.exposure = base.name, base.settings, base.exposure
+        self.names = input_names(base.name)
+        self.session = onnx_session(onnx_path)
+
+    @property
+    def map_height(self) -> int:
+        return self.base.map_height
+
+    @property
+    def variant(self) -> str:
+        return f"onnxruntime {self.precision}"
+
+    @property
+    def inputs_label(self) -> str:
+        return self.base.inputs_label
+
+    def prepare(self, positions) -> dict[str, np.ndarray]:
+        return {name: x.float().numpy() for name, x in zip(self.names, self.base.prepare(positions))}
+
+    def run(self, feed: dict[str, np.ndarray]) -> torch.Tensor:
+        return torch.from_numpy(self.session.run(None, feed)[0])
+
+    def to_images(self, output: torch.Tensor) -> np.ndarray:
+        return self.base.to_images(output)
+
+    def to_image(self, output: torch.Tensor, exposure: float | None = None) -> np.ndarray:
+        return self.base.to_image(output)
+
+    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
+        return self.base.to_radiance(output)
+
+    def predict(self, position) -> np.ndarray:
+        return self.to_radiance(self.run(self.prepare(position)))
+
+    def resized(self, height: int, seed: int = 0) -> "OnnxRuntimeMethod":
+        """The exported untrained twin at another map size (int8: calibrated at `calibration`): timing only."""
+        import tempfile
+
+        from .compress import quantize_int8
+        from .export import export_onnx
+
+        twin = self.base.resized(height, seed)
+        self._twin_folder = tempfile.TemporaryDirectory()  # lives as long as the twin is timed
+        path = Path(self._twin_folder.name) / "twin.onnx"
+        export_onnx(twin, path)
+        if self.precision == "int8":  # ranges do not change the time: a few positions calibrate the twin
+            few = self.calibration[:: max(1, len(self.calibration) // 16)]
+            quantize_int8(twin, path, path.with_name("twin_int8.onnx"), few)
+            path = path.with_name("twin_int8.onnx")
+        return OnnxRuntimeMethod(twin, path, self.precision, self.calibration)
+
+
 class RepeatRender:
     """The noise floor: an independent second render of every evaluation point (same spp, another seed).
     Scored against the ground truth like a method, it is how far two renders of one point differ; a

@@ -45,6 +45,13 @@ def pareto_front(frame: pd.DataFrame, cost: str, error: str) -> pd.Series:
     return pd.Series([not d for d in dominated], index=frame.index)
 
 
+def compressed_variants(compression: pd.DataFrame) -> pd.DataFrame:
+    """The compressed variants of compression.csv as trade-off rows named "<model> <variant>" (its torch fp32
+    and optimised rows are the models' own, already in the timing table)."""
+    rows = compression[~compression["variant"].isin(["fp32", "optimised"])]
+    return rows.assign(method=rows["model"] + " " + rows["variant"])
+
+
 def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per scene and method: time per prediction, in total (input preparation, prediction and conversion to
     LDR) and for the prediction alone (fp32 and optimised, at the trained map size), against

@@ -111,7 +111,9 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
           reprojected_path: str | Path | None = None, seed: int = 0, device: str = "auto", threads: int | None = None,
           checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "",
           height: int | None = None, history_path: str | Path | None = None,
-          summary_path: str | Path | None = None, progress: bool = True, padding: str = "zeros") -> dict:
+          summary_path: str | Path | None = None, progress: bool = True, padding: str = "zeros",
+          snapshot_epoch: int | None = None, snapshot_path: str | Path | None = None,
+          initial: tuple[str, dict] | None = None) -> dict:
     """Train one model on one scene's packed dataset; write weights + metadata to `out_path`.
 
     A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
@@ -122,6 +124,11 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     gradient_loss to the MSE (the reported loss stays the MSE). `mixed_precision` runs the forward
     pass under bf16 autocast (weights, optimiser and loss stay fp32): about 3x the samples/s on a CPU
     with bf16 units (python -m probeinterp.bench).
+
+    `snapshot_epoch` / `snapshot_path`: also write the model file as it was after that epoch (what a pruned
+    variant continues from, so that it trains as many epochs as the model it is compared with). `initial`:
+    (label, state_dict) weights to start from instead of random ones (the pruned network); the label is
+    kept in the settings, so a checkpoint of other starting weights is not resumed.
     """
     if model_name not in MODELS:
         raise TrainingError(f"unknown model '{model_name}' (one of {MODELS})")
@@ -142,7 +149,12 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
                 "seed": seed, "height": height, "encoding": data.encoding, "in_features": in_features,
                 "mixed_precision": mixed_precision, "padding": padding, "gradient_weight": gradient_weight}
+    if snapshot_epoch is not None and not 0 < snapshot_epoch < epochs:
+        raise TrainingError(f"{scene}/{model_name}: snapshot epoch {snapshot_epoch} is not within 1..{epochs - 1}")
     model = build_model(model_name, height, width, fc_out, in_features, padding).to(dev)
+    if initial is not None:
+        settings["initial"] = initial[0]
+        model.load_state_dict(initial[1])
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr, fused=True)  # one kernel per step: ~2 ms less a step on CPU
     batches = Batches(data, model_name, dev, None if reprojected is None else reprojected["features"])
@@ -152,7 +164,10 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     checkpoint_path = out_path.with_name(f"{out_path.stem}.checkpoint.pt")
     if checkpoint_path.exists():
         state = torch.load(checkpoint_path, map_location=dev, weights_only=False)
-        if state["settings"] == settings:
+        if snapshot_epoch is not None and state["epoch"] > snapshot_epoch and not Path(snapshot_path).exists():
+            log.warning("ignoring checkpoint %s: it is past epoch %d, whose snapshot %s is missing",
+                        checkpoint_path, snapshot_epoch, snapshot_path)
+        elif state["settings"] == settings:
             model.load_state_dict(state["model"])
             optimiser.load_state_dict(state["optimiser"])
             generator.set_state(state["generator"])
@@ -166,6 +181,14 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     scale = loss_scale(data.encoding)
     loss_fn = nn.MSELoss()
     model.train()
+
+    def model_file(state_dict: dict, summary: dict) -> dict:
+        """Everything needed to predict: weights, settings, the inputs' normalisation and the probes."""
+        return {"settings": settings, "state_dict": state_dict, "summary": summary,
+                "normalisation": data.normalisation.to_dict(), "exposure": data.exposure,
+                "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps),
+                "geometry": None if reprojected is None else {k: v for k, v in reprojected.items() if k != "features"}}
+
     bar = tqdm(range(start_epoch, epochs), desc=f"{scene}/{model_name}", unit="epoch", disable=not progress,
                initial=start_epoch, total=epochs)
     for epoch in bar:
@@ -192,6 +215,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         elapsed += time.perf_counter() - t0
         history.append({"epoch": epoch + 1, "loss": total / seen, "elapsed_s": elapsed})
         bar.set_postfix(loss=f"{total / seen:.1f}")
+        if epoch + 1 == snapshot_epoch:
+            _atomic_save(model_file(model.state_dict(), {"epochs": epoch + 1, "snapshot": True}), Path(snapshot_path))
         if (epoch + 1) % checkpoint_every == 0 and epoch + 1 < epochs:
             _atomic_save({"settings": settings, "model": model.state_dict(), "optimiser": optimiser.state_dict(),
                           "generator": generator.get_state(), "history": history, "epoch": epoch + 1,
@@ -201,11 +226,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
                "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
                "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding}
-    _atomic_save({"settings": settings, "state_dict": model.state_dict(), "summary": summary,
-                  "normalisation": data.normalisation.to_dict(), "exposure": data.exposure,
-                  "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps),
-                  "geometry": None if reprojected is None else {k: v for k, v in reprojected.items() if k != "features"}},
-                 out_path)
+    _atomic_save(model_file(model.state_dict(), summary), out_path)
     if history_path is not None:
         write_text(history_path, "epoch,loss,elapsed_s\n" + "".join(
             f"{h['epoch']},{h['loss']:.6g},{h['elapsed_s']:.4f}\n" for h in history))

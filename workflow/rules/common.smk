@@ -14,6 +14,7 @@ MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
 FIGURE_METHODS = ["cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest"]
 PREFILTER_METHODS = config["engine"]["prefilter_methods"]
+COMPRESSED_MODELS = config["compression"]["models"]
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
 # Snakemake lowers a rule's threads to --cores: a timing job asking for more than any machine has gets
@@ -74,6 +75,11 @@ def get_model_settings(wildcards):
     return settings
 
 
+def get_snapshot_epoch(wildcards):
+    """The epoch whose weights a pruned variant continues from: as many epochs before the end as it trains."""
+    return get_model_settings(wildcards)["epochs"] - config["compression"]["pruning"]["epochs"]
+
+
 def get_variant_settings(wildcards):
     """A variant's training settings: its model's, with the variant's width."""
     return dict(config["training"][wildcards.model], width=int(wildcards.width))
@@ -95,6 +101,18 @@ def get_all_method_inputs(wildcards):
     }
 
 
+def get_compression_inputs(wildcards):
+    """Each compressed model's files: its torch model, ONNX fp32 and int8 exports, and its pruned variant."""
+    scene = get_scene(wildcards).name
+    inputs = {}
+    for model in COMPRESSED_MODELS:
+        inputs |= {f"{model}_model": f"results/{scene}/models/{model}.pt",
+                   f"{model}_onnx": f"results/{scene}/models/{model}.onnx",
+                   f"{model}_int8": f"results/{scene}/models/{model}_int8.onnx",
+                   f"{model}_pruned": f"results/{scene}/models/compressed/{model}_pruned.pt"}
+    return inputs
+
+
 def get_final_outputs():
     return [
         "results/figures/triangulation.png",
@@ -105,7 +123,7 @@ def get_final_outputs():
         *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "coverage"]),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
-        *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),
+        *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff", "compression"]),
         "results/figures/tradeoff.png",
         "results/figures/smoothness.png",
         *expand("results/{scene}/models/{model}.onnx", scene=SCENES, model=MODELS),

@@ -33,3 +33,75 @@ rule prefilter_points:
         CONDA_ENV
     script:
         "../scripts/prefilter_points.py"
+
+
+rule quantize_int8:
+    """int8 post-training quantisation of an exported CNN1 or CNN2, calibrated on the training positions."""
+    input:
+        model="results/{scene}/models/{model}.pt",
+        onnx="results/{scene}/models/{model}.onnx",
+        dataset="results/{scene}/dataset.npz",
+    output:
+        model="results/{scene}/models/{model}_int8.onnx",
+        check="results/{scene}/models/{model}_int8.json",
+    wildcard_constraints:
+        model="|".join(COMPRESSED_MODELS),
+    threads: 1
+    log:
+        "results/logs/compress/{scene}/{model}_int8.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/quantize_int8.py"
+
+
+rule prune:
+    """CNN1 or CNN2 with a share of every hidden convolution's channels removed, cut from the model's snapshot
+    and trained the epochs that remain at its new width."""
+    input:
+        snapshot="results/{scene}/models/{model}_snapshot.pt",
+        dataset="results/{scene}/dataset.npz",
+    output:
+        model="results/{scene}/models/compressed/{model}_pruned.pt",
+        history="results/{scene}/models/compressed/{model}_pruned_loss.csv",
+        summary="results/{scene}/models/compressed/{model}_pruned_summary.json",
+    wildcard_constraints:
+        model="|".join(COMPRESSED_MODELS),
+    params:
+        settings=get_model_settings,
+        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        pruning=config["compression"]["pruning"],
+    threads: 1  # as rule train
+    log:
+        "results/logs/compress/{scene}/{model}_pruned.log",
+    benchmark:
+        "results/benchmarks/compress/{scene}/{model}_pruned.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/prune.py"
+
+
+rule evaluate_compression:
+    """Held-out accuracy and time per prediction (trained size and full size, against IDW timed in the same
+    job) of every compressed variant of a scene's CNN1 and CNN2."""
+    input:
+        unpack(get_compression_inputs),
+        heldout="results/{scene}/heldout",
+        probes="results/{scene}/probes",
+        triangulation="results/{scene}/triangulation.json",
+        dataset="results/{scene}/dataset.npz",
+    output:
+        "results/{scene}/tables/compression.csv",
+    params:
+        models=COMPRESSED_MODELS,
+        speed={key: value for key, value in config["speed"].items() if key != "variants"},
+    threads: WHOLE_MACHINE  # timed alone, as speed_scene
+    log:
+        "results/logs/evaluate/{scene}/compression.log",
+    benchmark:
+        "results/benchmarks/evaluate/{scene}/compression.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_compression.py"

@@ -69,7 +69,7 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout|coverage|timing|fps|smoothness",
+        table="mse|lpips|flip|heldout|coverage|timing|fps|smoothness|compression",
     log:
         "results/logs/tables/{table}.log",
     conda:

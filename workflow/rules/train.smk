@@ -6,9 +6,12 @@ rule train:
         model="results/{scene}/models/{model}.pt",
         history="results/{scene}/models/{model}_loss.csv",
         summary="results/{scene}/models/{model}_summary.json",
+        # the model compression.pruning.epochs before the end: where its pruned variant continues from
+        snapshot="results/{scene}/models/{model}_snapshot.pt",
     params:
         settings=get_model_settings,
         training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        snapshot_epoch=get_snapshot_epoch,
     threads: 1  # two 1-thread trainings at once: 1.5x the samples/s of one 2-thread training on 2 cores
     resources:
         mem_mb=4000,

@@ -112,6 +112,24 @@ properties:
             model: {enum: [cnn1, cnn2]}
             width: {type: integer, minimum: 4}
             height: {type: integer, minimum: 32, multipleOf: 32}
+  compression:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: compressed inference of CNN1 and CNN2 (paper 5.3.3), each a point of the speed-accuracy trade-off
+    properties:
+      models:
+        type: array
+        uniqueItems: true
+        items: {enum: [cnn1, cnn2]}
+        default: [cnn1, cnn2]
+      pruning:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          ratio: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.25, description: share of every hidden convolution's channels removed}
+          epochs: {type: integer, minimum: 1, default: 30, description: last epochs of training run at the pruned width (cut from the model's snapshot this many epochs before the end)}
   engine:
     type: object
     additionalProperties: false

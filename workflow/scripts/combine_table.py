@@ -13,6 +13,8 @@ with logged(snakemake.log[0]):
                     values="total_ms")
     elif metric == "coverage":
         write_table(frame, snakemake.output[0], index="scene", columns="set", values="share_outside")
+    elif metric == "compression":
+        write_table(frame, snakemake.output[0], index=["model", "variant"], columns="scene", values="full_total_vs_idw")
     elif metric == "fps":
         write_table(frame, snakemake.output[0], index=["material", "method"], columns="scene", values="fps")
     elif metric == "smoothness":

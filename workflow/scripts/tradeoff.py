@@ -2,11 +2,12 @@ import pandas as pd
 
 from probeinterp.figures import plot_tradeoff
 from probeinterp.logs import logged
-from probeinterp.tables import tradeoff_table, write_table
+from probeinterp.tables import compressed_variants, tradeoff_table, write_table
 
 with logged(snakemake.log[0]):
     variants = [pd.read_csv(path) for path in snakemake.input.variants]
+    variants.append(compressed_variants(pd.read_csv(snakemake.input.compression)))
     frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout),
-                           pd.concat(variants, ignore_index=True) if variants else None)
+                           pd.concat(variants, ignore_index=True))
     write_table(frame, snakemake.output.table)
     plot_tradeoff(frame, snakemake.output.figure)

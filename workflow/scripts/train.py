@@ -20,4 +20,6 @@ with logged(snakemake.log[0]):
         scene=snakemake.wildcards.scene,
         history_path=snakemake.output.history,
         summary_path=snakemake.output.summary,
+        snapshot_epoch=snakemake.params.get("snapshot_epoch"),
+        snapshot_path=snakemake.output.get("snapshot"),
     )

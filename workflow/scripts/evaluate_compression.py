@@ -1,0 +1,26 @@
+import pandas as pd
+import torch
+
+from probeinterp.compress import compression_variants, evaluate_compression, training_positions
+from probeinterp.config import load_scene
+from probeinterp.logs import logged
+from probeinterp.methods import ProbeBlend
+from probeinterp.render_loop import loop_path
+from probeinterp.tables import write_table
+from probeinterp.triangulation import Triangulation
+
+with logged(snakemake.log[0]):
+    torch.set_num_threads(snakemake.threads)
+    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    speed, files = snakemake.params.speed, snakemake.input
+    path = loop_path(scene.positions("points"), speed["loop_frames"])
+    idw = ProbeBlend.from_files("idw", files.probes, Triangulation.from_json(files.triangulation))
+    calibration = training_positions(files.dataset)
+    rows = []
+    for model in snakemake.params.models:
+        variants = compression_variants(files[f"{model}_model"], files[f"{model}_onnx"], files[f"{model}_int8"],
+                                        files[f"{model}_pruned"], calibration)
+        rows += evaluate_compression(scene, variants, idw, files.heldout, path, speed["repeats"],
+                                     speed["full_size_height"], speed["full_size_repeats"])
+    write_table(pd.DataFrame(rows), snakemake.output[0], index=["model", "variant"], columns="scene",
+                values="full_total_vs_idw")
