@@ -221,3 +221,20 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     with pytest.raises(TrainingError, match="short.npz.*re-run its packing"):
         train("cnn3", dataset, tmp_path / "x.pt", width=4, batch_size=5, epochs=1, lr=2e-3,
               reprojected_path=tmp_path / "short.npz", threads=1, progress=False)
+
+
+def test_cnn2_encoding_each_probe_of_a_batch_once_gives_the_same_maps_and_gradients():
+    torch.manual_seed(0)
+    model = build_model("cnn2", 32, width=8, fc_out=64)
+    probe_maps = torch.rand(5, 3, 32, 64)
+    triangles = torch.tensor([[0, 1, 2], [2, 1, 0], [3, 4, 0], [0, 1, 2]])  # repeats, in any order
+    weights = torch.softmax(torch.rand(4, 3), dim=1)
+    shared = model.forward_indexed(probe_maps, triangles, weights)
+    shared.square().mean().backward()
+    shared_grads = [p.grad.clone() for p in model.parameters()]
+    model.zero_grad()
+    plain = model(probe_maps[triangles], weights)
+    plain.square().mean().backward()
+    torch.testing.assert_close(shared, plain, rtol=1e-5, atol=1e-6)
+    for a, p in zip(shared_grads, model.parameters()):
+        torch.testing.assert_close(a, p.grad, rtol=1e-4, atol=1e-6)

@@ -108,7 +108,18 @@ class CNN2(nn.Module):
         """probes (batch, 3 probes, 3, h, w), weights (batch, 3) -> (batch, 3, h, w)."""
         batch = probes.shape[0]
         encoded = self.encoder(probes.flatten(0, 1))
-        encoded = encoded.reshape(batch, -1, *encoded.shape[2:])
+        return self._decode(encoded.reshape(batch, -1, *encoded.shape[2:]), weights)
+
+    def forward_indexed(self, probe_maps: torch.Tensor, triangles: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """forward(probe_maps[triangles], weights), encoding each probe the batch uses once: a training batch
+        draws its 3 x batch probe slots from a scene's few probes, so most are repeats (the encoder has no
+        batch norm, so a probe's encoding does not depend on the batch). probe_maps (probes, 3, h, w),
+        triangles (batch, 3) indices into them."""
+        used, inverse = torch.unique(triangles, return_inverse=True)
+        return self._decode(self.encoder(probe_maps[used])[inverse].flatten(1, 2), weights)
+
+    def _decode(self, encoded: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """The three probes' encodings (batch, 3 x width, h', w') and the weights -> the map."""
         weight_features = self.weights_conv(self.weights_fc(weights).reshape(-1, *self.base))
         return self.decoder(torch.cat([encoded, weight_features], dim=1))
 

@@ -48,6 +48,7 @@ class Batches:
 
     def __post_init__(self):
         self.scale = 1 / 255.0 if self.data.encoding == "ldr" else 1.0
+        self.probe_units = None  # CNN2's probe maps as floats, made on first use
         if self.features is not None:
             self.features = torch.from_numpy(self.features).to(self.device)
         self.targets = torch.from_numpy(self.data.targets).to(self.device)
@@ -65,6 +66,15 @@ class Batches:
         if self.model == "cnn3":
             return (self.features[index].float() * self.scale,)
         return self.probe_maps[self.triangles[index]].float() * self.scale, self.weights[index]
+
+    def forward(self, model: nn.Module, index: torch.Tensor) -> torch.Tensor:
+        """The model's maps for the samples `index`; CNN2 encodes each probe of the batch once (same maps as
+        model(*self.inputs(index)), a third of the encoder's work on a 25-probe scene at batch 16)."""
+        if self.model == "cnn2":
+            if self.probe_units is None:
+                self.probe_units = self.probe_maps.float() * self.scale
+            return model.forward_indexed(self.probe_units, self.triangles[index], self.weights[index])
+        return model(*self.inputs(index))
 
     def target(self, index: torch.Tensor) -> torch.Tensor:
         return self.targets[index].float() * self.scale
@@ -198,7 +208,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         for index in order.split(batch_size):
             index = index.to(dev)
             with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=mixed_precision):
-                prediction = model(*batches.inputs(index))
+                prediction = batches.forward(model, index)
             target = batches.target(index).contiguous(memory_format=torch.channels_last)
             loss = loss_fn(prediction.float(), target)
             objective = loss + gradient_weight * gradient_loss(prediction.float(), target) if gradient_weight else loss
