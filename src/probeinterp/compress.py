@@ -16,10 +16,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
+from onnxruntime.quantization.shape_inference import quant_pre_process
 from torch import nn
 
-from .atomic import write_text
+from .atomic import atomic_path, write_text
+from .evaluate import heldout_scores
+from .export import input_names
 from .methods import CNNMethod, OnnxRuntimeMethod
+from .metrics import ACCURACY_METRICS, Lpips
+from .speed import time_method
 
 INT8 = "onnxruntime int8"
 
@@ -110,12 +116,6 @@ class CalibrationReader:
 
 def quantize_int8(method: CNNMethod, onnx_path: str | Path, out_path: str | Path, positions: np.ndarray) -> None:
     """Post-training static int8 quantisation of `method`'s exported fp32 model, calibrated at `positions`."""
-    from onnxruntime.quantization import CalibrationMethod, QuantFormat, QuantType, quantize_static
-    from onnxruntime.quantization.shape_inference import quant_pre_process
-
-    from .atomic import atomic_path
-    from .export import input_names
-
     with tempfile.TemporaryDirectory() as folder, atomic_path(out_path) as tmp:
         prepared = Path(folder) / "prepared.onnx"
         quant_pre_process(str(onnx_path), str(prepared))
@@ -165,10 +165,6 @@ def evaluate_compression(scene, variants: dict, idw, heldout_dir: str | Path, po
     """One row per variant of one model: held-out MSE, FLIP and LPIPS and their change against torch fp32, time
     per prediction at the trained size and (timing twins) at `full_height`, the latter also as a ratio to
     the IDW blend timed in the same job at that size."""
-    from .evaluate import heldout_scores
-    from .metrics import ACCURACY_METRICS, Lpips
-    from .speed import time_method
-
     scores = heldout_scores(scene, variants, heldout_dir, Lpips()).groupby("method")[list(ACCURACY_METRICS)].mean()
     idw_full = time_method(idw.resized(full_height), positions, full_repeats, scene.exposure)
     rows = []
