@@ -14,7 +14,7 @@ training:
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, gradient_weight: 0.5}
-compression: {models: [cnn1, cnn2], pruning: {ratio: 0.25, epochs: 30}}  # int8 and pruned variants
+compression: {models: [cnn1, cnn2], variants: [int8], pruning: {ratio: 0.25, epochs: 30}}  # pruned too: config/pruning.yaml
 engine: {roughness: [0.0, 0.25, 0.5, 0.75, 1.0], samples: 64}  # GGX chain of A-D maps and the rough sphere
 evaluation: {bootstrap_samples: 2000}
 speed:
@@ -24,5 +24,6 @@ speed:
   full_size_depth_methods: false  # the warp at 512 x 256 takes 0.1-6 s a call on 2 cores (README): too slow here
   loop_frames: 48
   frame_size: 128
-  rough_sphere: {roughness: 0.5, frames: 12}
+  max_timing_s: 2.0       # a slow method's timing stops after 2 s of predictions (at least 10 repeats)
+  rough_sphere: {roughness: 0.5, frames: 8}
   variants: []             # the trade-off sweep of other CNN sizes: config/sweep.yaml

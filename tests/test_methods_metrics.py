@@ -247,3 +247,26 @@ def test_rough_sphere_of_a_constant_world_is_that_constant_and_a_bright_spot_spr
     assert (rough[view.inside].max(axis=1) > 0).sum() > 4 * (mirror[view.inside].max(axis=1) > 0).sum()
     fps, frames = run_rough_loop(blends["idw"], np.array([[3.0, 1, 4], [4.0, 1, 3]]), view, 0.0)
     assert fps > 0 and len(frames) == 2 and frames[0].shape == (33, 33, 3)
+
+
+def test_a_timing_cap_stops_a_slow_method_early_but_never_below_the_minimum(blends):
+    import time as clock
+
+    from probeinterp.speed import MIN_TIMED_REPEATS
+
+    class Slow:
+        def prepare(self, position):
+            return position
+
+        def run(self, prepared):
+            clock.sleep(0.002)
+            return np.zeros((2, 4, 3), np.float32)
+
+        def to_image(self, output, exposure):
+            return output
+
+    positions = np.array([[3.0, 1, 4]])
+    assert time_method(Slow(), positions, 200, 0.0, max_seconds=0.001)["repeats"] == MIN_TIMED_REPEATS
+    capped = time_method(Slow(), positions, 200, 0.0, max_seconds=0.05)
+    assert MIN_TIMED_REPEATS < capped["repeats"] < 200 and capped["total_ms"] >= 2.0
+    assert time_method(blends["idw"], positions, 7, 0.0, max_seconds=10.0)["repeats"] == 7

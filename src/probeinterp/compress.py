@@ -147,30 +147,33 @@ def quantize_checked(model_path: str | Path, onnx_path: str | Path, dataset_path
     return report
 
 
-def compression_variants(model_path: str | Path, onnx_path: str | Path, int8_path: str | Path,
-                         pruned_path: str | Path, calibration: np.ndarray) -> dict:
-    """Every way of running one trained CNN, by label: torch fp32 and optimised, ONNX Runtime fp32 and int8,
-    and the pruned network in torch fp32 and optimised."""
-    pruned = CNNMethod.load(pruned_path)
-    width = pruned.settings["width"]
+def compression_variants(model_path: str | Path, onnx_path: str | Path, int8_path: str | Path | None,
+                         pruned_path: str | Path | None, calibration: np.ndarray) -> dict:
+    """Every way of running one trained CNN, by label: torch fp32 and optimised, ONNX Runtime fp32 and (with
+    its file) int8, and (with its file) the pruned network in torch fp32 and optimised."""
     base = CNNMethod.load(model_path)
-    return {"fp32": base, "optimised": CNNMethod.load(model_path, fast=True),
-            "onnxruntime fp32": OnnxRuntimeMethod(base, onnx_path, "fp32"),
-            INT8: OnnxRuntimeMethod(base, int8_path, "int8", calibration),
-            f"pruned w{width}": pruned, f"pruned w{width} optimised": CNNMethod.load(pruned_path, fast=True)}
+    variants = {"fp32": base, "optimised": CNNMethod.load(model_path, fast=True),
+                "onnxruntime fp32": OnnxRuntimeMethod(base, onnx_path, "fp32")}
+    if int8_path is not None:
+        variants[INT8] = OnnxRuntimeMethod(base, int8_path, "int8", calibration)
+    if pruned_path is not None:
+        pruned = CNNMethod.load(pruned_path)
+        width = pruned.settings["width"]
+        variants |= {f"pruned w{width}": pruned, f"pruned w{width} optimised": CNNMethod.load(pruned_path, fast=True)}
+    return variants
 
 
 def evaluate_compression(scene, variants: dict, idw, heldout_dir: str | Path, positions: np.ndarray, repeats: int,
-                         full_height: int, full_repeats: int) -> list[dict]:
+                         full_height: int, full_repeats: int, max_seconds: float | None = None) -> list[dict]:
     """One row per variant of one model: held-out MSE, FLIP and LPIPS and their change against torch fp32, time
     per prediction at the trained size and (timing twins) at `full_height`, the latter also as a ratio to
     the IDW blend timed in the same job at that size."""
     scores = heldout_scores(scene, variants, heldout_dir, Lpips()).groupby("method")[list(ACCURACY_METRICS)].mean()
-    idw_full = time_method(idw.resized(full_height), positions, full_repeats, scene.exposure)
+    idw_full = time_method(idw.resized(full_height), positions, full_repeats, scene.exposure, max_seconds)
     rows = []
     for label, method in variants.items():
-        trained = time_method(method, positions, repeats, scene.exposure)
-        full = time_method(method.resized(full_height), positions, full_repeats, scene.exposure)
+        trained = time_method(method, positions, repeats, scene.exposure, max_seconds)
+        full = time_method(method.resized(full_height), positions, full_repeats, scene.exposure, max_seconds)
         rows.append({
             "scene": scene.name, "model": method.name, "variant": label, "runtime": method.variant,
             "width": method.settings["width"],

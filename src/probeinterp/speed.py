@@ -64,16 +64,22 @@ def device_name(device) -> str:
     return f"cpu: {model or platform.processor() or platform.machine()}"
 
 
-def time_method(method, positions: np.ndarray, repeats: int, exposure: float) -> dict:
-    """Mean time (ms) over `repeats` consecutive predictions along `positions`: the total (input
-    preparation, prediction, conversion to an LDR image) and the prediction alone."""
+MIN_TIMED_REPEATS = 10  # a time cap never leaves fewer repeats than this
+
+
+def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
+                max_seconds: float | None = None) -> dict:
+    """Mean time (ms) over `repeats` consecutive predictions along `positions` (fewer where they pass
+    `max_seconds`, but at least MIN_TIMED_REPEATS: a slow method's mean is as precise with fewer): the total
+    (input preparation, prediction, conversion to an LDR image), the prediction alone, and the repeats run."""
     positions = np.asarray(positions, dtype=np.float64)
     for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
         method.to_image(method.run(method.prepare(position)), exposure)
     total = predict = 0.0
-    for k in range(repeats):
+    count = 0
+    while count < repeats and not (max_seconds and total > max_seconds and count >= MIN_TIMED_REPEATS):
         t0 = time.perf_counter()
-        prepared = method.prepare(positions[k % len(positions)])
+        prepared = method.prepare(positions[count % len(positions)])
         t1 = time.perf_counter()
         output = method.run(prepared)
         t2 = time.perf_counter()
@@ -81,13 +87,15 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float) ->
         t3 = time.perf_counter()
         total += t3 - t0
         predict += t2 - t1
-    return {"total_ms": 1e3 * total / repeats, "predict_ms": 1e3 * predict / repeats}
+        count += 1
+    return {"total_ms": 1e3 * total / count, "predict_ms": 1e3 * predict / count, "repeats": count}
 
 
 def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure: float, repeats: int,
-                full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = ()) -> list[dict]:
+                full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = (),
+                max_seconds: float | None = None) -> list[dict]:
     """Timing rows of every method at the trained map size and, with twins, at `full_height` (except the
-    methods named in `full_size_skip`)."""
+    methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method)."""
     rows = []
     for name, method in methods.items():
         base = name.split("@")[0]  # "<method>@fast": the optimised variant of the same method
@@ -97,8 +105,8 @@ def timing_rows(scene_name: str, methods: dict, positions: np.ndarray, exposure:
         for timed, count in timings:
             height = timed.map_height
             rows.append({"scene": scene_name, "method": base, "variant": timed.variant,
-                         "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure),
-                         "repeats": count, "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
+                         "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
+                         "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
                          "threads": torch.get_num_threads(),
                          "weights": timed.inputs_label})
     return rows

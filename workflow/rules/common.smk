@@ -102,14 +102,17 @@ def get_all_method_inputs(wildcards):
 
 
 def get_compression_inputs(wildcards):
-    """Each compressed model's files: its torch model, ONNX fp32 and int8 exports, and its pruned variant."""
+    """Each compressed model's files: its torch model and ONNX export, and the variants the config asks for."""
     scene = get_scene(wildcards).name
+    variants = config["compression"]["variants"]
     inputs = {}
     for model in COMPRESSED_MODELS:
-        inputs |= {f"{model}_model": f"results/{scene}/models/{model}.pt",
-                   f"{model}_onnx": f"results/{scene}/models/{model}.onnx",
-                   f"{model}_int8": f"results/{scene}/models/{model}_int8.onnx",
-                   f"{model}_pruned": f"results/{scene}/models/compressed/{model}_pruned.pt"}
+        inputs[f"{model}_model"] = f"results/{scene}/models/{model}.pt"
+        inputs[f"{model}_onnx"] = f"results/{scene}/models/{model}.onnx"
+        if "int8" in variants:
+            inputs[f"{model}_int8"] = f"results/{scene}/models/{model}_int8.onnx"
+        if "pruned" in variants:
+            inputs[f"{model}_pruned"] = f"results/{scene}/models/compressed/{model}_pruned.pt"
     return inputs
 
 

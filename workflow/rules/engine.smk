@@ -9,6 +9,8 @@ rule export_onnx:
     threads: 1
     log:
         "results/logs/export/{scene}/{model}.log",
+    benchmark:
+        "results/benchmarks/export/{scene}/{model}.tsv"
     conda:
         CONDA_ENV
     script:
@@ -49,6 +51,8 @@ rule quantize_int8:
     threads: 1
     log:
         "results/logs/compress/{scene}/{model}_int8.log",
+    benchmark:
+        "results/benchmarks/compress/{scene}/{model}_int8.tsv"
     conda:
         CONDA_ENV
     script:

@@ -88,6 +88,7 @@ properties:
       repeats: {type: integer, minimum: 1, default: 1000, description: consecutive predictions timed per method (paper 1000)}
       full_size_height: {type: integer, minimum: 32, multipleOf: 32, default: 256, description: also time at this map height (paper 256)}
       full_size_repeats: {type: integer, minimum: 1, default: 100}
+      max_timing_s: {type: number, exclusiveMinimum: 0, description: "stop a timing after this many seconds of predictions (at least 10 repeats): a slow method's mean needs fewer (default: no cap)"}
       full_size_depth_methods: {type: boolean, default: true, description: also time reproject and cnn3 at full_size_height (their warp costs seconds a call there in enclosed scenes on a CPU)}
       loop_frames: {type: integer, minimum: 3, default: 90, description: frames of the mirror-sphere render loop}
       frame_size: {type: integer, minimum: 16, default: 128}
@@ -123,6 +124,12 @@ properties:
         uniqueItems: true
         items: {enum: [cnn1, cnn2]}
         default: [cnn1, cnn2]
+      variants:
+        type: array
+        uniqueItems: true
+        items: {enum: [int8, pruned]}
+        default: [int8, pruned]
+        description: which compressed variants to make and evaluate (ONNX Runtime fp32 and the torch rows always)
       pruning:
         type: object
         additionalProperties: false

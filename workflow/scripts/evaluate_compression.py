@@ -18,9 +18,9 @@ with logged(snakemake.log[0]):
     calibration = training_positions(files.dataset)
     rows = []
     for model in snakemake.params.models:
-        variants = compression_variants(files[f"{model}_model"], files[f"{model}_onnx"], files[f"{model}_int8"],
-                                        files[f"{model}_pruned"], calibration)
+        variants = compression_variants(files[f"{model}_model"], files[f"{model}_onnx"], files.get(f"{model}_int8"),
+                                        files.get(f"{model}_pruned"), calibration)
         rows += evaluate_compression(scene, variants, idw, files.heldout, path, speed["repeats"],
-                                     speed["full_size_height"], speed["full_size_repeats"])
+                                     speed["full_size_height"], speed["full_size_repeats"], speed.get("max_timing_s"))
     write_table(pd.DataFrame(rows), snakemake.output[0], index=["model", "variant"], columns="scene",
                 values="full_total_vs_idw")

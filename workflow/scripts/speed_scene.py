@@ -26,7 +26,7 @@ with logged(snakemake.log[0]):
     timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
     full_size_skip = () if speed["full_size_depth_methods"] else DEPTH_AWARE
     timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],
-                         speed["full_size_repeats"], full_size_skip)
+                         speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"))
     write_table(pd.DataFrame(timing), snakemake.output.timing, index=["method", "variant"], columns="map_size",
                 values="total_ms")
 
