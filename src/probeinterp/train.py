@@ -89,6 +89,13 @@ def gradient_loss(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tenso
     return (px - tx).abs().mean() + (py - ty).abs().mean()
 
 
+def config_options(training: dict) -> dict:
+    """train()'s keyword arguments that come from the config's `training` section (shared by every model)."""
+    return {"seed": training["seed"], "device": training["device"], "checkpoint_every": training["checkpoint_every"],
+            "max_loss": training["max_loss"], "mixed_precision": training["mixed_precision"],
+            "padding": training["longitude_padding"]}
+
+
 def loss_scale(encoding: str) -> float:
     """Factor from the training loss (unit range) to the reported loss (0-255 scale for LDR)."""
     return 255.0**2 if encoding == "ldr" else 1.0
