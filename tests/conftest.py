@@ -29,6 +29,16 @@ def base_scene_spec() -> dict:
     }
 
 
+def volume_scene_spec() -> dict:
+    """The same 10 m square ROI as a volume 0.5-4.5 m high: an 18-probe lattice at two heights, a 3-D grid."""
+    spec = base_scene_spec()
+    spec["roi"] = {"height_range": [0.5, 4.5], "polygons": spec["roi"]["polygons"]}
+    spec["probes"] = {"grids": [{"min": [0, 0.5, 0], "max": [10, 4.5, 10], "counts": [3, 2, 3]}]}
+    spec["grid"] = {"origin": [0.5, 0.5, 0.5], "spacing": [2, 1, 2]}
+    spec["points"] = {"A": [2.5, 1.5, 2.5], "B": [6.5, 3.5, 8.5], "C": [3.1, 2.2, 7.7], "D": [8.2, 4.1, 1.9]}
+    return spec
+
+
 @pytest.fixture
 def make_scene(tmp_path, mini_config):
     """Write a scene spec as <tmp>/scenes/<name>.yaml and load it under the mini config."""

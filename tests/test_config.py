@@ -3,7 +3,7 @@ import copy
 import numpy as np
 import pytest
 
-from conftest import REPO, base_scene_spec
+from conftest import REPO, base_scene_spec, volume_scene_spec
 from probeinterp.config import ConfigError, load_config, load_scene, read_yaml, validate_config
 
 
@@ -190,7 +190,74 @@ def test_heldout_points_lie_in_free_space_and_object_centres_do_not(make_scene):
                                     "size": {"x": [0.2, 0.4], "y": [2, 3], "z": [0.2, 0.4]}, "clearance": 0.05}]
     scene = make_scene(spec)
     assert len(scene.objects) > 10
-    held = np.array(list(scene.heldout.values()))
-    assert free_space(scene.objects, held, scene.height).all()
-    inside = np.array([o.center for o in scene.objects])
-    assert not free_space(scene.objects, inside, scene.height).any()
+    held = np.array(list(scene.positions("heldout").values()))
+    assert free_space(scene.objects, held).all()
+    inside = scene.to_world(np.array([o.center for o in scene.objects]))
+    assert not free_space(scene.objects, inside).any()
+
+
+def test_a_volume_scene_varies_in_height(make_scene):
+    scene = make_scene(volume_scene_spec())
+    assert scene.dimension == 3 and scene.height_range == (0.5, 4.5)
+    probes = np.array(list(scene.probes.values()))
+    assert probes.shape == (18, 3) and sorted(set(probes[:, 1])) == [0.5, 4.5]
+    grid = np.array(list(scene.positions("grid").values()))  # x, z: 0.5 .. 8.5 step 2; y: 0.5 .. 4.5 step 1
+    assert grid.shape == (125, 3) and sorted(set(grid[:, 1])) == [0.5, 1.5, 2.5, 3.5, 4.5]
+    np.testing.assert_array_equal(grid, np.array(list(scene.grid.values())))  # world = coordinates
+    held = np.array(list(scene.positions("heldout").values()))
+    assert scene.in_roi(held).all() and np.ptp(held[:, 1]) > 1  # spread over the heights, not on one plane
+    lo, hi = scene.roi_bounds
+    assert lo.tolist() == [0, 0.5, 0] and hi.tolist() == [10, 4.5, 10]
+    assert not scene.in_roi(np.array([[5.0, 4.6, 5.0], [5.0, 0.4, 5.0]])).any()
+
+
+def _volume(**changes) -> dict:
+    spec = volume_scene_spec()
+    for path, value in changes.items():
+        *parents, key = path.split("__")
+        target = spec
+        for part in parents:
+            target = target[part]
+        target[key] = value
+    return spec
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"points__C": [3.1, 7.7]}, r"points.C: \[3.1, 7.7\] has 2 values; the scene is a volume \(roi.height_range\), "
+                                r"so it needs 3 \(x, y, z\)"),
+    ({"grid__spacing": [2, 2]}, r"grid.spacing: .* needs 3"),
+    ({"probes__grids": [{"min": [0, 0], "max": [10, 10], "counts": [3, 3]}]}, r"probes.grids.0.min: .* needs 3"),
+    ({"probes__grids": [{"min": [0, 2, 0], "max": [10, 2, 10], "counts": [3, 1, 3]}]},
+     r"probes: all probes are coplanar; tetrahedra need a volume: put probes at more than one height"),
+    ({"probes__grids": [], "probes__positions": [[0, 1, 0], [10, 1, 0], [0, 3, 10]]}, r"at least 4 probes for tetrahedra"),
+    ({"roi__height_range": [2, 2]}, r"roi.height_range: \[2.0, 2.0\] must rise"),
+    ({"roi__height": 1.0}, r"roi: .* is valid under each of"),
+    ({"points__D": [8.2, 5.0, 1.9]}, r"points.D: .* outside the ROI polygons and height range"),
+])
+def test_bad_volume_scene_is_named(make_scene, changes, message):
+    with pytest.raises(ConfigError, match=message) as err:
+        make_scene(_volume(**changes))
+    assert "testscene.yaml" in str(err.value)
+
+
+def test_a_planar_scene_refuses_heights(make_scene):
+    spec = base_scene_spec()
+    spec["points"]["A"] = [2.5, 1.0, 2.5]
+    with pytest.raises(ConfigError, match=r"points.A: .* has 3 values; the scene is planar \(roi.height\), so it needs "
+                                          r"2 \(x, z\)"):
+        make_scene(spec)
+
+
+def test_objects_block_a_volume_only_within_their_height_span(make_scene):
+    from probeinterp.placement import free_space
+
+    spec = volume_scene_spec()  # a 1 m box between the grid points; the probes start above it
+    spec["probes"]["grids"][0]["min"] = [0, 1.5, 0]
+    spec["geometry"]["objects"] = [{"shape": "cube", "placement": "array", "count": 1, "start": [3.5, 3.5], "step": [0, 0],
+                                    "size": {"x": [1, 1], "y": [1, 1], "z": [1, 1]}, "clearance": 0}]
+    scene = make_scene(spec)
+    assert len(scene.objects) == 1
+    assert free_space(scene.objects, np.array([[3.5, 1.2, 3.5], [3.5, 0.5, 6.0]])).tolist() == [True, True]
+    assert free_space(scene.objects, np.array([[3.5, 0.7, 3.5]])).tolist() == [False]
+    held = np.array(list(scene.positions("heldout").values()))
+    assert free_space(scene.objects, held).all()

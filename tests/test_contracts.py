@@ -65,7 +65,7 @@ def test_packed_set_holds_the_grid_with_a_and_b_but_no_heldout_point_nor_c_or_d(
     for name, p in scene.heldout.items():
         assert matches(p) == 0, f"held-out {name} {p.tolist()} is a training sample"
     # every sample is the grid point it is named after, and its target is that point's panorama
-    assert sorted(names) == sorted(scene.grid) and np.allclose(positions[:, 1], scene.height)
+    assert sorted(names) == sorted(scene.grid) and np.allclose(positions[:, 1], scene.height_range[0])
     for s, name in enumerate(names):
         np.testing.assert_allclose(xz[s], scene.grid[name], atol=1e-6)
         stored = fake_panorama(positions[s]).astype(np.float16).astype(np.float32)  # EXRs hold half floats
@@ -113,7 +113,7 @@ def test_packed_cnn2_probe_maps_pair_with_their_idw_weights(packed):
     asymmetric = [s for s in range(len(positions)) if distinct_weights(data.weights[s])]
     assert len(asymmetric) >= 20  # a swapped pair of weights shows
     for s in asymmetric:
-        maps = data.probe_maps[data.triangles[s]].astype(np.float64)
+        maps = data.probe_maps[data.simplices[s]].astype(np.float64)
         assert_pairing(triangulation, maps, data.weights[s], positions[s, [0, 2]], f"packed sample {s}")
     # what training hands the network is the same pairing
     batches = Batches(data, "cnn2", torch.device("cpu"))

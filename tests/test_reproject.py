@@ -7,7 +7,7 @@ from conftest import base_scene_spec
 from probeinterp.capture import PanoramaRenderer, capture
 from probeinterp.models import build_model
 from probeinterp.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
-from probeinterp.reproject import FEATURE_CHANNELS, ProbeGeometry, Reprojection, features, warp
+from probeinterp.reproject import ProbeGeometry, Reprojection, feature_channels, features, warp
 from probeinterp.triangulation import Triangulation
 
 H = 64
@@ -130,12 +130,12 @@ def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes
     bigger = method.resized(2 * H)
     assert bigger.map_height == 2 * H and bigger.run(bigger.prepare(query)).shape == (2 * H, 4 * H, 3)
     unit = features(method.warp(prepared), 0.0, "ldr")
-    assert unit.shape == (FEATURE_CHANNELS, H, 2 * H) and unit.min() >= 0 and unit.max() <= 1
+    assert unit.shape == (feature_channels(3), H, 2 * H) and unit.min() >= 0 and unit.max() <= 1
 
 
 def test_cnn3_starts_as_the_reprojection_it_refines():
-    model = build_model("cnn3", H, width=4, fc_out=0, in_features=FEATURE_CHANNELS)
-    inputs = torch.rand(2, FEATURE_CHANNELS, H, 2 * H)
+    model = build_model("cnn3", H, width=4, fc_out=0, in_features=feature_channels(3))
+    inputs = torch.rand(2, feature_channels(3), H, 2 * H)
     torch.testing.assert_close(model(inputs), inputs[:, :3])
 
 

@@ -15,7 +15,7 @@ def test_pack_holds_what_both_networks_need(dataset):
     assert data.targets.dtype == np.uint8 and data.targets.shape == (25, 3, H, 2 * H)
     assert data.coords.shape == (25, 2) and np.abs(data.coords).max() <= 1
     np.testing.assert_allclose(data.weights.sum(axis=1), 1, rtol=1e-6)
-    assert data.probe_maps.shape == (5, 3, H, 2 * H) and data.triangles.max() < 5
+    assert data.probe_maps.shape == (5, 3, H, 2 * H) and data.simplices.max() < 5
 
 
 @pytest.mark.parametrize("height", [32, 64, 256])
@@ -199,15 +199,15 @@ def _add_probe_geometry(probes_dir):
 def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, tmp_path):
     from probeinterp.dataset import pack_reprojected
     from probeinterp.methods import CNNMethod
-    from probeinterp.reproject import FEATURE_CHANNELS
+    from probeinterp.reproject import feature_channels
     from probeinterp.train import TrainingError
     from probeinterp.triangulation import Triangulation
 
     _add_probe_geometry(tmp_path / "probes")
     with np.load(dataset) as data:
-        triangulation = Triangulation(data["probe_ids"].tolist(), data["probe_positions"], data["probe_triangles"])
+        triangulation = Triangulation(data["probe_ids"].tolist(), data["probe_positions"], data["probe_simplices"])
     summary = pack_reprojected(dataset, tmp_path / "probes", triangulation, tmp_path / "warps.npz")
-    assert summary["samples"] == 25 and summary["channels"] == FEATURE_CHANNELS
+    assert summary["samples"] == 25 and summary["channels"] == feature_channels(3)
     train("cnn3", dataset, tmp_path / "cnn3.pt", width=4, batch_size=5, epochs=30, lr=2e-3, gradient_weight=0.5,
           reprojected_path=tmp_path / "warps.npz", threads=1, history_path=tmp_path / "h.csv", progress=False)
     history = np.loadtxt(tmp_path / "h.csv", delimiter=",", skiprows=1)

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,11 +13,11 @@ SQUARE = {"P00": np.array([0.0, 0.0]), "P01": np.array([1.0, 0.0]), "P02": np.ar
 
 def test_known_set_triangulates_into_four_triangles(tmp_path):
     tri = Triangulation.build(SQUARE)
-    assert len(tri.triangles) == 4
-    assert all(4 in t for t in tri.triangles)  # every triangle uses the interior probe
+    assert len(tri.simplices) == 4
+    assert all(4 in t for t in tri.simplices)  # every triangle uses the interior probe
     tri.to_json(tmp_path / "t.json")
     back = Triangulation.from_json(tmp_path / "t.json")
-    assert back.ids == tri.ids and np.array_equal(back.triangles, tri.triangles)
+    assert back.ids == tri.ids and np.array_equal(back.simplices, tri.simplices)
 
 
 def test_collinear_probes_are_refused():
@@ -106,7 +108,7 @@ def point(**weights) -> np.ndarray:
 ])
 def test_locate_gives_hand_computed_barycentric_weights(case, xz, expected):
     tri = Triangulation.build(QUAD)
-    assert sorted(map(sorted, tri.triangles.tolist())) == [[0, 1, 2], [1, 2, 3]]  # the quad's triangulation
+    assert sorted(map(sorted, tri.simplices.tolist())) == [[0, 1, 2], [1, 2, 3]]  # the quad's triangulation
     indices, bary = tri.locate(np.asarray(xz, dtype=np.float64))
     got = weights_by_id(tri, indices, bary)
     assert got == pytest.approx(dict(dict.fromkeys(tri.ids, 0.0), **expected), abs=1e-9), case
@@ -187,7 +189,7 @@ def test_contains_agrees_with_locate(queries, edge_queries):
     xz = np.array([*queries, *on_edges]).reshape(-1, 2)
     inside = tri.contains(xz)
     for q, flag in zip(xz, inside):
-        _, dist = closest_barycentric(tri.positions[tri.triangles], q)
+        _, dist = closest_barycentric(tri.positions[tri.simplices], q)
         assert flag == (dist.min() == 0.0), (q.tolist(), dist.min())
 
 
@@ -236,3 +238,123 @@ def test_shipped_probes_cover_the_roi_and_everything_evaluated(config_name):
         scene = load_scene(name, config)
         rows = coverage(scene, Triangulation.build(scene.probes))
         assert {row["set"]: row["outside"] for row in rows} == dict.fromkeys(("roi_area", "grid", "heldout", "points"), 0), name
+
+
+def test_a_planar_scene_keeps_its_inputs_and_triangles():
+    """building under the default config, pinned by the code before volume scenes existed (commit 87cb556):
+    probes, triangles, grid and held-out positions, CNN1's inputs, and every probe method's simplex and
+    weights at A-D and five held-out points."""
+    from conftest import REPO
+    from probeinterp.config import load_config, load_scene
+    from probeinterp.dataset import Normalisation
+
+    pin = json.loads((REPO / "tests" / "data" / "pinned_building.json").read_text())
+    scene = load_scene("building", dict(load_config(REPO / pin["config"]), scenes_dir=str(REPO / "scenes")))
+    tri = Triangulation.build(scene.probes)
+    assert scene.dimension == 2 and {k: v.tolist() for k, v in scene.probes.items()} == pin["probes"]
+    assert tri.simplices.tolist() == pin["triangles"] and tri.to_dict()["triangles"] == pin["triangles"]
+    assert len(scene.grid) == pin["grid_count"] and len(scene.objects) == pin["objects"]
+    assert {k: v.tolist() for k, v in list(scene.grid.items())[:5]} == pin["grid_first"]
+    assert {k: v.tolist() for k, v in list(scene.heldout.items())[:5]} == pin["heldout_first"]
+    normalisation = Normalisation.for_scene(scene)
+    queries = {**{f"point {k}": v for k, v in scene.positions("points").items()},
+               **{f"heldout {k}": v for k, v in list(scene.positions("heldout").items())[:5]}}
+    assert list(queries) == list(pin["queries"])
+    for name, position in queries.items():
+        expected = pin["queries"][name]
+        coords = tri.coordinates(position)
+        (simplex, bary), (idw_simplex, idw) = tri.locate(coords), tri.idw(coords)
+        assert position.tolist() == expected["position"], name
+        assert normalisation(position)[0].tolist() == expected["coords"], name
+        assert simplex.tolist() == idw_simplex.tolist() == expected["simplex"], name
+        assert idw.tolist() == expected["idw"], name  # bit for bit: IDW depends on the simplex alone
+        np.testing.assert_allclose(bary, expected["barycentric"], rtol=0, atol=1e-12, err_msg=name)
+        assert tri.nearest(coords) == expected["nearest"], name
+
+
+LATTICE = {f"L{i:02d}": p for i, p in enumerate(
+    np.stack(np.meshgrid([0.0, 1.0, 2.0], [0.0, 0.5, 1.0], [0.0, 1.0, 2.0], indexing="ij"), -1).reshape(-1, 3))}
+
+
+def test_a_probe_lattice_decomposes_into_tetrahedra_without_flat_ones(tmp_path):
+    """A regular lattice is cospherical in every cell: Qhull adds flat tetrahedra there, which are dropped;
+    the rest fill the box exactly."""
+    tri = Triangulation.build(LATTICE)
+    vertices = tri.positions[tri.simplices]
+    volumes = np.abs(np.linalg.det(vertices[:, 1:] - vertices[:, :1])) / 6
+    assert tri.dimension == 3 and tri.simplices.shape[1] == 4
+    assert volumes.min() > 1e-3 and volumes.sum() == pytest.approx(2 * 1 * 2)
+    tri.to_json(tmp_path / "t.json")
+    data = json.loads((tmp_path / "t.json").read_text())
+    assert data["dimension"] == 3 and "tetrahedra" in data and set(data["probes"][0]) == {"id", "x", "y", "z"}
+    back = Triangulation.from_json(tmp_path / "t.json")
+    assert back.ids == tri.ids and np.array_equal(back.simplices, tri.simplices)
+    assert np.array_equal(back.positions, tri.positions)
+
+
+def test_coplanar_probes_are_refused_in_a_volume():
+    flat = {f"P{i}": np.array([x, 2.0, z]) for i, (x, z) in enumerate([(0, 0), (1, 0), (0, 1), (1, 1), (0.4, 0.3)])}
+    with pytest.raises(TriangulationError, match="tetrahedra .*coplanar"):
+        Triangulation.build(flat)
+    with pytest.raises(TriangulationError, match="at least 4 probes"):
+        Triangulation.build({f"P{i}": np.eye(3)[i] for i in range(3)})
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.tuples(st.floats(0, 2), st.floats(0, 1), st.floats(0, 2)))
+def test_inside_a_volume_the_barycentric_weights_rebuild_the_point(xyz):
+    tri = Triangulation.build(LATTICE)
+    x = np.array(xyz)
+    simplex, bary = tri.locate(x)
+    assert len(simplex) == 4 and bary.min() >= 0 and bary.sum() == pytest.approx(1)
+    np.testing.assert_allclose(bary @ tri.positions[simplex], x, atol=1e-9)
+    assert tri.contains(x[None]).tolist() == [True]
+    idw_simplex, w = tri.idw(x)
+    assert np.array_equal(idw_simplex, simplex) and w.min() >= 0 and w.sum() == pytest.approx(1)
+
+
+@pytest.mark.parametrize("query, closest", [
+    ([3.0, 0.5, 1.0], [2.0, 0.5, 1.0]),    # beyond the face x = 2: the foot of the perpendicular
+    ([3.0, 2.0, 1.0], [2.0, 1.0, 1.0]),    # beyond the edge x = 2, y = 1
+    ([-1.0, -1.0, -1.0], [0.0, 0.0, 0.0]),  # beyond a corner: the corner probe alone
+])
+def test_outside_a_volume_the_closest_point_of_the_hull_is_used(query, closest):
+    tri = Triangulation.build(LATTICE)
+    simplex, bary = tri.locate(np.array(query))
+    assert bary.min() >= 0 and bary.sum() == pytest.approx(1)
+    np.testing.assert_allclose(bary @ tri.positions[simplex], closest, atol=1e-9)
+    assert tri.contains(np.array([query])).tolist() == [False]
+
+
+tetrahedron = st.lists(st.tuples(*[st.floats(-10, 10)] * 3), min_size=4, max_size=4)
+
+
+@settings(max_examples=200, deadline=None)
+@given(tetrahedron, st.tuples(*[st.floats(-30, 30)] * 3))
+def test_closest_point_of_a_tetrahedron_is_optimal(vertices, query):
+    """The convex-projection condition: c is the closest point of a simplex to p if and only if
+    (p - c) . (v - c) <= 0 for every vertex v."""
+    from probeinterp.triangulation import closest_barycentric
+
+    vertices, p = np.array(vertices), np.array(query)
+    size = np.ptp(vertices, axis=0).max()
+    if size < 1e-3 or abs(np.linalg.det(vertices[1:] - vertices[0])) < 1e-3 * size**3:
+        return  # flat tetrahedra are dropped by build
+    bary, dist = closest_barycentric(vertices[None], p)
+    assert bary.min() >= 0 and bary.sum() == pytest.approx(1)
+    c = bary[0] @ vertices
+    assert dist[0] == pytest.approx(0.0 if dist[0] == 0 else np.linalg.norm(p - c), abs=1e-9)
+    assert ((vertices - c) @ (p - c)).max() <= 1e-7 * max(1.0, np.linalg.norm(p - c)) * size
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1, 3), st.floats(-0.5, 1.5), st.floats(-1, 3)), max_size=20))
+def test_contains_agrees_with_locate_in_a_volume(queries):
+    from probeinterp.triangulation import closest_barycentric
+
+    tri = Triangulation.build(LATTICE)
+    corners = [np.array(v) + offset for v in ([0, 0, 0], [2, 1, 2], [1, 0.5, 0]) for offset in (0, 1e-13, -1e-13, 1e-10)]
+    x = np.array([*queries, *corners]).reshape(-1, 3)
+    for q, flag in zip(x, tri.contains(x)):
+        _, dist = closest_barycentric(tri.positions[tri.simplices], q)
+        assert flag == (dist.min() == 0.0), (q.tolist(), dist.min())

@@ -82,11 +82,12 @@ def pruned_state(model_name: str, model: nn.Module, width: int) -> dict[str, tor
     if model_name != "cnn2":
         raise ValueError(f"pruning is defined for cnn1 and cnn2, not '{model_name}'")
     decoder = _convs(model.decoder, "decoder")
-    old_width = state[f"{decoder[0][0]}.weight"].shape[1] // 4
+    old_width = state[f"{decoder[0][0]}.weight"].shape[1] // (model.probes + 1)
     encoder = prune_chain(_convs(model.encoder, "encoder"), last_kept=False)
     weights = prune_chain(_convs(model.weights_conv, "weights_conv"), last_kept=False)
     # the decoder's input: the shared encoder's channels once per probe, then the weight branch's
-    keep_inputs(decoder[0][0], torch.cat([encoder + p * old_width for p in range(3)] + [weights + 3 * old_width]))
+    keep_inputs(decoder[0][0], torch.cat([encoder + p * old_width for p in range(model.probes)]
+                                         + [weights + model.probes * old_width]))
     prune_chain(decoder, last_kept=True)
     return state
 

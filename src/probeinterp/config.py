@@ -13,6 +13,7 @@ from matplotlib.path import Path as PolygonPath
 from scipy.spatial import cKDTree
 
 from .placement import Placed, free_space, place_objects
+from .triangulation import AXES, AXIS_NAMES, DEGENERATE, SIMPLEX_NAMES
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_DIR = REPO_ROOT / "workflow" / "schemas"
@@ -95,7 +96,12 @@ def validate_config(config: dict, source: str = "config") -> dict:
 
 @dataclass(frozen=True)
 class Scene:
-    """A validated scene file plus the capture positions it defines under a given config."""
+    """A validated scene file plus the capture positions it defines under a given config.
+
+    A scene varies in what its ROI declares: a plane at one height (`roi.height`; coordinates x, z) or a
+    volume, the polygons times a height range (`roi.height_range`; coordinates x, y, z). Probes, the
+    training grid, points A-D and held-out points are coordinates of that dimension; `positions` gives them
+    in the world."""
 
     name: str
     path: Path
@@ -105,8 +111,23 @@ class Scene:
     heldout_seed: int
 
     @property
-    def height(self) -> float:
-        return float(self.spec["roi"]["height"])
+    def dimension(self) -> int:
+        """2 for a planar ROI, 3 for a volume."""
+        return 3 if "height_range" in self.spec["roi"] else 2
+
+    @property
+    def height_range(self) -> tuple[float, float]:
+        """Lowest and highest height of the ROI (equal in a plane)."""
+        roi = self.spec["roi"]
+        low, high = roi["height_range"] if self.dimension == 3 else (roi["height"], roi["height"])
+        return float(low), float(high)
+
+    def to_world(self, coordinates) -> np.ndarray:
+        """World positions (n, 3), x, y, z, of coordinates (n, dimension); a plane's at its height."""
+        coordinates = np.asarray(coordinates, dtype=np.float64).reshape(-1, self.dimension)
+        world = np.full((len(coordinates), 3), self.height_range[0])
+        world[:, list(AXES[self.dimension])] = coordinates
+        return world
 
     @property
     def exposure(self) -> float:
@@ -118,24 +139,34 @@ class Scene:
 
     @cached_property
     def roi_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest coordinates of the ROI: x, z (and the height range's y in a volume)."""
         stacked = np.concatenate(self.roi_polygons)
-        return stacked.min(axis=0), stacked.max(axis=0)
+        lo, hi = stacked.min(axis=0), stacked.max(axis=0)
+        if self.dimension == 3:
+            (y0, y1) = self.height_range
+            lo, hi = np.array([lo[0], y0, lo[1]]), np.array([hi[0], y1, hi[1]])
+        return lo, hi
 
-    def in_roi(self, xz: np.ndarray) -> np.ndarray:
-        xz = np.atleast_2d(xz)
+    def in_roi(self, coordinates: np.ndarray) -> np.ndarray:
+        """Which coordinates (n, dimension) lie in the ROI polygons (and, in a volume, its height range)."""
+        coordinates = np.asarray(coordinates, dtype=np.float64).reshape(-1, self.dimension)
+        xz = coordinates[:, [0, -1]]
         inside = np.zeros(len(xz), dtype=bool)
         for polygon in self.roi_polygons:
             inside |= PolygonPath(polygon).contains_points(xz)
+        if self.dimension == 3:
+            low, high = self.height_range
+            inside &= (coordinates[:, 1] >= low) & (coordinates[:, 1] <= high)
         return inside
 
     @cached_property
     def probes(self) -> dict[str, np.ndarray]:
-        xz = [np.asarray(p, dtype=np.float64) for p in self.spec["probes"].get("positions", [])]
+        """Explicit probe positions, then every probe grid block's (a regular lattice from min to max)."""
+        coordinates = [np.asarray(p, dtype=np.float64) for p in self.spec["probes"].get("positions", [])]
         for block in self.spec["probes"].get("grids", []):
-            (x0, z0), (x1, z1), (nx, nz) = block["min"], block["max"], block["counts"]
-            gx, gz = np.meshgrid(np.linspace(x0, x1, nx), np.linspace(z0, z1, nz), indexing="ij")
-            xz.extend(np.stack([gx.ravel(), gz.ravel()], -1))
-        return {f"P{i:02d}": p for i, p in enumerate(xz)}
+            axes = [np.linspace(a, b, n) for a, b, n in zip(block["min"], block["max"], block["counts"])]
+            coordinates.extend(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(axes)))
+        return {f"P{i:02d}": p for i, p in enumerate(coordinates)}
 
     @cached_property
     def grid(self) -> dict[str, np.ndarray]:
@@ -152,11 +183,10 @@ class Scene:
         step = np.asarray(self.spec["grid"]["spacing"], dtype=np.float64) * subsample
         lo, hi = self.roi_bounds
         i_range = [np.arange(np.ceil((lo[k] - origin[k]) / step[k]), np.floor((hi[k] - origin[k]) / step[k]) + 1)
-                   for k in range(2)]
-        gi, gj = np.meshgrid(*i_range, indexing="ij")
-        xz = origin + np.stack([gi.ravel(), gj.ravel()], -1) * step
-        xz = xz[self.in_roi(xz)]
-        return {f"G{i:04d}": p for i, p in enumerate(xz)}
+                   for k in range(self.dimension)]
+        lattice = origin + np.stack(np.meshgrid(*i_range, indexing="ij"), -1).reshape(-1, self.dimension) * step
+        lattice = lattice[self.in_roi(lattice)]
+        return {f"G{i:04d}": p for i, p in enumerate(lattice)}
 
     @cached_property
     def points(self) -> dict[str, np.ndarray]:
@@ -167,11 +197,11 @@ class Scene:
         """The scene file's procedural objects, seeded; none over a probe, a point A-D or a point of the
         full training grid (so the geometry does not depend on grid_subsample)."""
         keep_free = np.array([p for s in ("probes", "points", "full_grid") for p in getattr(self, s).values()])
-        return place_objects(self.spec["geometry"], keep_free, self.height)
+        return place_objects(self.spec["geometry"], self.to_world(keep_free))
 
     @property
     def heldout_min_distance(self) -> float:
-        """How far (x-z) a held-out point stays from every probe and training-grid point."""
+        """How far a held-out point stays from every probe and training-grid point (in its coordinates)."""
         step = np.asarray(self.spec["grid"]["spacing"], dtype=np.float64) * self.grid_subsample
         return HELDOUT_MIN_SPACINGS * float(step.min())
 
@@ -189,9 +219,9 @@ class Scene:
         for _round in range(HELDOUT_ROUNDS):
             if len(found) >= self.heldout_count:
                 break
-            candidates = rng.uniform(lo, hi, size=(per_round, 2))
+            candidates = rng.uniform(lo, hi, size=(per_round, self.dimension))
             candidates = candidates[self.in_roi(candidates)]
-            candidates = candidates[free_space(self.objects, candidates, self.height)]
+            candidates = candidates[free_space(self.objects, self.to_world(candidates))]
             distance, _ = keep_away.query(candidates)
             found.extend(candidates[distance >= min_distance])
         if len(found) < self.heldout_count:
@@ -208,34 +238,56 @@ class Scene:
 
     def positions(self, capture_set: str) -> dict[str, np.ndarray]:
         """Named 3-D positions (x, height, z) of one capture set: probes, points, grid or heldout."""
-        xz = {"probes": self.probes, "points": self.points, "grid": self.grid, "heldout": self.heldout}[capture_set]
-        return {name: np.array([p[0], self.height, p[1]]) for name, p in xz.items()}
+        named = {"probes": self.probes, "points": self.points, "grid": self.grid, "heldout": self.heldout}[capture_set]
+        return {name: self.to_world(p)[0] for name, p in named.items()}
 
     @property
     def tolerance(self) -> float:
         lo, hi = self.roi_bounds
         return 1e-6 * float(np.max(hi - lo))
 
+    def coordinate_keys(self) -> dict[str, list]:
+        """Every key of the scene file that holds coordinates (or per-axis values), by its dotted name."""
+        spec = self.spec
+        keys = {f"probes.positions.{k}": p for k, p in enumerate(spec["probes"].get("positions", []))}
+        for k, block in enumerate(spec["probes"].get("grids", [])):
+            keys.update({f"probes.grids.{k}.{field}": block[field] for field in ("min", "max", "counts")})
+        keys.update({f"grid.{field}": spec["grid"][field] for field in ("origin", "spacing")})
+        keys.update({f"points.{name}": spec["points"][name] for name in POINT_NAMES})
+        return keys
+
     def check(self) -> None:
         """Semantic checks a schema cannot express; raises ConfigError naming the scene file and key."""
         where = f"{self.path}"
+        d = self.dimension
+        axes = ", ".join(AXIS_NAMES[d])
+        kind = "a volume (roi.height_range)" if d == 3 else "planar (roi.height)"
+        for key, value in self.coordinate_keys().items():
+            if len(value) != d:
+                raise ConfigError(f"{where}: {key}: {value} has {len(value)} values; the scene is {kind}, so "
+                                  f"it needs {d} ({axes})")
+        low, high = self.height_range
+        if d == 3 and not low < high:
+            raise ConfigError(f"{where}: roi.height_range: {[low, high]} must rise (a flat range is roi.height)")
         probes = np.array(list(self.probes.values()))
-        if len(probes) < 3:
-            raise ConfigError(f"{where}: probes: need at least 3 probes for a triangulation, got {len(probes)}")
+        if len(probes) < d + 1:
+            raise ConfigError(f"{where}: probes: need at least {d + 1} probes for {SIMPLEX_NAMES[d]}, got {len(probes)}")
         dist = np.linalg.norm(probes[:, None] - probes[None], axis=-1)
         np.fill_diagonal(dist, np.inf)
         if dist.min() <= self.tolerance:
             i, j = np.unravel_index(np.argmin(dist), dist.shape)
             raise ConfigError(f"{where}: probes: P{i:02d} and P{j:02d} are at the same position {probes[i].tolist()}")
         centred = probes - probes.mean(axis=0)
-        if np.linalg.matrix_rank(centred, tol=self.tolerance * len(probes)) < 2:
-            raise ConfigError(f"{where}: probes: all probes are collinear; a triangulation needs area")
+        if np.linalg.matrix_rank(centred, tol=self.tolerance * len(probes)) < d:
+            needs = "a volume: put probes at more than one height" if d == 3 else "area"
+            raise ConfigError(f"{where}: probes: all probes are {DEGENERATE[d]}; {SIMPLEX_NAMES[d]} need {needs}")
         grid = np.array(list(self.grid.values()))
         if len(grid) == 0:
             raise ConfigError(f"{where}: grid: no training-grid point falls inside the ROI")
         for name, xz in self.points.items():
             if not self.in_roi(xz)[0]:
-                raise ConfigError(f"{where}: points.{name}: {xz.tolist()} is outside the ROI polygons")
+                raise ConfigError(f"{where}: points.{name}: {xz.tolist()} is outside the ROI "
+                                  f"{'polygons and height range' if d == 3 else 'polygons'}")
             on_grid = np.linalg.norm(grid - xz, axis=1).min() <= self.tolerance
             if name in ("A", "B") and not on_grid:
                 raise ConfigError(

@@ -2,8 +2,8 @@
 
 Targets and probe maps are stored in the training encoding: `ldr` (the paper's 8-bit sRGB image, as
 uint8) or `log_hdr` (log1p of exposed radiance, float16). CNN1's input is the coordinates that vary over
-the ROI, normalised to [-1, 1] over its bounds; CNN2's input is the enclosing triangle's three probe
-indices and their inverse-distance weights.
+the ROI (x, z in a plane; x, y, z in a volume), normalised to [-1, 1] over its bounds; CNN2's input is the
+enclosing simplex's probe indices (a triangle's 3, a tetrahedron's 4) and their inverse-distance weights.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from .capture import read_dropped
 from .config import Scene
 from .atomic import atomic_path
 from .panorama import HALF_MAX, read_exr, to_ldr
-from .triangulation import Triangulation
+from .triangulation import AXES, Triangulation
 
 LOG_SCALE = float(np.log1p(HALF_MAX))
 
@@ -56,8 +56,8 @@ class Normalisation:
 
     @classmethod
     def for_scene(cls, scene: Scene) -> "Normalisation":
-        lo, hi = scene.roi_bounds  # x, z; the height is constant, so it is not an input
-        return cls((0, 2), (lo + hi) / 2, (hi - lo) / 2)
+        lo, hi = scene.roi_bounds  # in a plane the height is constant, so it is not an input
+        return cls(AXES[scene.dimension], (lo + hi) / 2, (hi - lo) / 2)
 
     def __call__(self, positions: np.ndarray) -> np.ndarray:
         positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
@@ -109,15 +109,15 @@ def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path]
     targets, positions = load_panoramas(grid_paths, scene.exposure, encoding, f"{scene.name}/grid")
     probe_maps, _ = load_panoramas([Path(probes_dir) / f"{i}.exr" for i in triangulation.ids],
                                    scene.exposure, encoding, f"{scene.name}/probes")
-    located = [triangulation.idw(p[[0, 2]]) for p in positions]
+    located = [triangulation.idw(triangulation.coordinates(p)) for p in positions]
     normalisation = Normalisation.for_scene(scene)
     out_path = Path(out_path)
     with atomic_path(out_path) as tmp:
         np.savez(tmp, targets=targets, positions=positions, coords=normalisation(positions),
-                 triangles=np.array([t for t, _ in located], dtype=np.int64),
+                 simplices=np.array([t for t, _ in located], dtype=np.int64),
                  weights=np.array([w for _, w in located], dtype=np.float32),
                  probe_maps=probe_maps, probe_ids=np.array(triangulation.ids),
-                 probe_positions=triangulation.positions, probe_triangles=triangulation.triangles,
+                 probe_positions=triangulation.positions, probe_simplices=triangulation.simplices,
                  names=np.array([p.stem for p in grid_paths]), encoding=np.array(encoding),
                  exposure=np.array(scene.exposure), normalisation=np.array(json.dumps(normalisation.to_dict())),
                  dropped=np.array(sorted(dropped), dtype=str))
@@ -144,7 +144,7 @@ def box_downsample(maps: np.ndarray, height: int) -> np.ndarray:
 class TrainingSet:
     targets: np.ndarray
     coords: np.ndarray
-    triangles: np.ndarray
+    simplices: np.ndarray  # (n, d + 1) each sample's enclosing simplex, indices into probe_maps
     weights: np.ndarray
     probe_maps: np.ndarray
     triangulation: Triangulation
@@ -162,17 +162,17 @@ class TrainingSet:
     @classmethod
     def load(cls, path: str | Path) -> "TrainingSet":
         with np.load(path) as data:
-            return cls(targets=data["targets"], coords=data["coords"], triangles=data["triangles"],
+            return cls(targets=data["targets"], coords=data["coords"], simplices=data["simplices"],
                        weights=data["weights"], probe_maps=data["probe_maps"],
                        triangulation=Triangulation(data["probe_ids"].tolist(), data["probe_positions"],
-                                                   data["probe_triangles"]),
+                                                   data["probe_simplices"]),
                        encoding=str(data["encoding"]), exposure=float(data["exposure"]),
                        normalisation=Normalisation.from_dict(json.loads(str(data["normalisation"]))))
 
 
 def pack_reprojected(dataset_path: str | Path, probes_dir: str | Path, triangulation: Triangulation,
                      out_path: str | Path) -> dict:
-    """CNN3's inputs for every training sample of a packed dataset: the warp of its triangle's probes to
+    """CNN3's inputs for every training sample of a packed dataset: the warp of its simplex's probes to
     its position (reproject.features), stored as uint8 for the LDR encoding and float16 otherwise, with the
     probes' geometry that the model file keeps so that it can predict anywhere."""
     from .reproject import Reprojection, features

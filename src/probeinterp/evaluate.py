@@ -105,7 +105,7 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
     lpips_metric = Lpips()
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
     positions = np.array(list(captured_positions(scene, "heldout", [heldout_dir]).values())).reshape(-1, 3)
-    outside = int((~triangulation.contains(positions[:, [0, 2]])).sum())
+    outside = int((~triangulation.contains(triangulation.coordinates(positions))).sum())
     warn_if_noisy(scene, frame)
     rows = []
     for metric in ACCURACY_METRICS:

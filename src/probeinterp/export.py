@@ -1,7 +1,7 @@
 """ONNX export of a trained CNN, for engines (Unity Sentis imports opsets 7-15, ONNX Runtime any).
 
 The exported graph is the network alone, fp32, with a dynamic batch axis. What an engine must do around it
-(normalise the point, look up the triangle and its weights, decode the output) is written into the
+(normalise the point, look up the simplex and its weights, decode the output) is written into the
 model's metadata as JSON, and the file is checked against torch by running both on real inputs.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from .atomic import atomic_path, write_text
 from .dataset import LOG_SCALE
 from .methods import CNNMethod, onnx_session
 from .panorama import DEPTH_CONVENTION
-from .reproject import FEATURE_CHANNELS
+from .triangulation import SIMPLEX
 
 OPSET = 15  # the newest Unity Sentis imports
 # The exported model's maps may differ from torch's by this much (LDR levels, 0-255) anywhere: fp32 in both,
@@ -47,16 +47,18 @@ def metadata(method: CNNMethod) -> dict[str, str]:
     """What an engine needs to feed the network and read its map, as ONNX metadata_props (strings)."""
     h, w = method.map_height, 2 * method.map_height
     unit = "the training encoding scaled to [0, 1] (LDR: 8-bit sRGB / 255)"
+    probes, simplex = method.triangulation.dimension + 1, SIMPLEX[method.triangulation.dimension]
     inputs = {
         "cnn1": {"coordinates": f"(batch, {len(method.normalisation.axes)}) float32: world axes "
                                 f"{list(method.normalisation.axes)} of the point, (p - centre) / half_extent"},
-        "cnn2": {"probes": f"(batch, 3, 3, {h}, {w}) float32: the maps of the three probes of the Delaunay "
-                           f"triangle around the point, each in {unit}",
-                 "weights": "(batch, 3) float32: their inverse-distance weights 1 / (|p_i - x| + 1e-9), normalised "
-                            "to sum 1 (outside the probes' hull: the nearest triangle)"},
-        "cnn3": {"features": f"(batch, {FEATURE_CHANNELS}, {h}, {w}) float32: the reprojection of the triangle's "
+        "cnn2": {"probes": f"(batch, {probes}, 3, {h}, {w}) float32: the maps of the {probes} probes of the "
+                           f"Delaunay {simplex} around the point, each in {unit}",
+                 "weights": f"(batch, {probes}) float32: their inverse-distance weights 1 / (|p_i - x| + 1e-9), "
+                            f"normalised to sum 1 (outside the probes' hull: the closest {simplex})"},
+        "cnn3": {"features": f"(batch, {method.settings['in_features']}, {h}, {w}) float32: the reprojection of "
+                             f"the {simplex}'s "
                              "probes (probeinterp.reproject.features: reprojected map, IDW map, each probe's "
-                             "warped map masked by agreement, 3 agreement masks, hole mask, nearness)"},
+                             f"warped map masked by agreement, {probes} agreement masks, hole mask, nearness)"},
     }[method.name]
     props = {
         "probeinterp.model": method.name,
@@ -103,7 +105,7 @@ def compare_with_torch(method: CNNMethod, path: str | Path, positions: np.ndarra
 
 
 def export_checked(model_path: str | Path, onnx_path: str | Path, report_path: str | Path) -> dict:
-    """Export a trained model and check it against torch at every probe and triangle centroid (the inputs
+    """Export a trained model and check it against torch at every probe and simplex centroid (the inputs
     bf16 is checked on); refuse a file whose maps differ by more than MAX_LDR_DIFFERENCE levels."""
     method = CNNMethod.load(model_path)
     export_onnx(method, onnx_path)

@@ -26,8 +26,8 @@ NOISE_FLOOR = "noise_floor"  # not a method: a second render of the truth, score
 
 
 class ProbeBlend:
-    """Interpolated reflection probes: IDW over the enclosing triangle (the paper's baseline),
-    barycentric (linear) over it, or the nearest probe alone."""
+    """Interpolated reflection probes: IDW over the enclosing simplex (the paper's baseline; a triangle in a
+    plane, a tetrahedron in a volume), barycentric (linear) over it, or the nearest probe alone."""
 
     variant = "numpy fp32"
 
@@ -49,12 +49,12 @@ class ProbeBlend:
 
     def prepare(self, position) -> tuple[np.ndarray, np.ndarray]:
         """(probe indices, weights) this method uses at `position` (x, y, z)."""
-        xz = np.asarray(position, dtype=np.float64)[[0, 2]]
+        coords = self.triangulation.coordinates(position)
         if self.name == "nearest":
-            return np.array([self.triangulation.nearest(xz)]), np.ones(1)
+            return np.array([self.triangulation.nearest(coords)]), np.ones(1)
         if self.name == "idw":
-            return self.triangulation.idw(xz)
-        return self.triangulation.locate(xz)
+            return self.triangulation.idw(coords)
+        return self.triangulation.locate(coords)
 
     def run(self, prepared: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """The blend of linear HDR radiance: sum_i w_i * probe_i."""
@@ -125,11 +125,10 @@ class CNNMethod:
         return cls(torch.load(model_path, map_location=device, weights_only=False), device, fast)
 
     def check_positions(self) -> np.ndarray:
-        """Where reduced precision is checked: every probe (one-hot IDW weights) and every triangle's
-        centroid (three probes blended), a spread of real inputs over the whole probe hull."""
-        xz = self.triangulation.positions
-        xz = np.concatenate([xz, xz[self.triangulation.triangles].mean(axis=1)])
-        return np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
+        """Where reduced precision is checked: every probe (one-hot IDW weights) and every simplex's
+        centroid (all its probes blended), a spread of real inputs over the whole probe hull."""
+        coords = self.triangulation.positions
+        return self.triangulation.world(np.concatenate([coords, coords[self.triangulation.simplices].mean(axis=1)]))
 
     def resized(self, height: int, seed: int = 0) -> "CNNMethod":
         """The same architecture at another map size with untrained weights and random probe maps: for
@@ -146,14 +145,14 @@ class CNNMethod:
         positions = np.atleast_2d(np.asarray(positions, dtype=np.float64))
         if self.name == "cnn1":
             return (torch.from_numpy(self.normalisation(positions)).to(self.device, self.dtype),)
-        if self.name == "cnn3":  # the warp of the triangle's probes, as the features CNN3 was trained on
+        if self.name == "cnn3":  # the warp of the simplex's probes, as the features CNN3 was trained on
             r = self.reprojection
             warps = [features(r.warp(r.prepare(p)), self.exposure, self.encoding) for p in positions]
             return (torch.from_numpy(np.stack(warps)).to(self.device, self.dtype),)
-        located = [self.triangulation.idw(p[[0, 2]]) for p in positions]
-        triangles = torch.as_tensor(np.array([t for t, _ in located]), device=self.device)
+        located = [self.triangulation.idw(c) for c in self.triangulation.coordinates(positions)]
+        simplices = torch.as_tensor(np.array([s for s, _ in located]), device=self.device)
         weights = torch.as_tensor(np.array([w for _, w in located], dtype=np.float32), device=self.device)
-        return self.probe_maps[triangles].to(self.dtype), weights.to(self.dtype)
+        return self.probe_maps[simplices].to(self.dtype), weights.to(self.dtype)
 
     @torch.inference_mode()
     def run(self, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:

@@ -74,12 +74,14 @@ class CNN1(nn.Module):
 
 
 class CNN2(nn.Module):
-    """Three probe maps + IDW weights -> map (paper section 3.2.1): a shared encoder of 5 convolutions with
-    max-pooling applied to each probe; the weights through 4 FC layers and 5 convolutions; a decoder of 7
-    convolutions with a x2 upsampling after each but the last two. ReLU after every layer."""
+    """The probe maps of a simplex + their IDW weights -> map (paper section 3.2.1, for a triangle's three
+    probes; a tetrahedron's four in a volume): a shared encoder of 5 convolutions with max-pooling applied to
+    each probe; the weights through 4 FC layers and 5 convolutions; a decoder of 7 convolutions with a x2
+    upsampling after each but the last two. ReLU after every layer."""
 
-    def __init__(self, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros"):
+    def __init__(self, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros", probes: int = 3):
         super().__init__()
+        self.probes = probes
         self.base = _base_grid(height, fc_out)
         encoder: list[nn.Module] = []
         channels = 3
@@ -87,7 +89,7 @@ class CNN2(nn.Module):
             encoder += [*_conv3x3(channels, width, padding), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
             channels = width
         self.encoder = nn.Sequential(*encoder)
-        self.weights_fc = _fc_stack(3, fc_out)
+        self.weights_fc = _fc_stack(probes, fc_out)
         weight_convs: list[nn.Module] = []
         channels = self.base[0]
         for _ in range(5):
@@ -95,7 +97,7 @@ class CNN2(nn.Module):
             channels = width
         self.weights_conv = nn.Sequential(*weight_convs)
         decoder: list[nn.Module] = []
-        channels = 4 * width
+        channels = (probes + 1) * width
         for k in range(7):
             out = 3 if k == 6 else width
             decoder += [*_conv3x3(channels, out, padding), nn.ReLU(inplace=True)]
@@ -105,21 +107,21 @@ class CNN2(nn.Module):
         self.decoder = nn.Sequential(*decoder)
 
     def forward(self, probes: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        """probes (batch, 3 probes, 3, h, w), weights (batch, 3) -> (batch, 3, h, w)."""
+        """probes (batch, probes, 3, h, w), weights (batch, probes) -> (batch, 3, h, w)."""
         batch = probes.shape[0]
         encoded = self.encoder(probes.flatten(0, 1))
         return self._decode(encoded.reshape(batch, -1, *encoded.shape[2:]), weights)
 
-    def forward_indexed(self, probe_maps: torch.Tensor, triangles: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        """forward(probe_maps[triangles], weights), encoding each probe the batch uses once: a training batch
-        draws its 3 x batch probe slots from a scene's few probes, so most are repeats (the encoder has no
-        batch norm, so a probe's encoding does not depend on the batch). probe_maps (probes, 3, h, w),
-        triangles (batch, 3) indices into them."""
-        used, inverse = torch.unique(triangles, return_inverse=True)
+    def forward_indexed(self, probe_maps: torch.Tensor, simplices: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+        """forward(probe_maps[simplices], weights), encoding each probe the batch uses once: a training batch
+        draws its probes x batch slots from a scene's few probes, so most are repeats (the encoder has no
+        batch norm, so a probe's encoding does not depend on the batch). probe_maps (n, 3, h, w), simplices
+        (batch, probes) indices into them."""
+        used, inverse = torch.unique(simplices, return_inverse=True)
         return self._decode(self.encoder(probe_maps[used])[inverse].flatten(1, 2), weights)
 
     def _decode(self, encoded: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        """The three probes' encodings (batch, 3 x width, h', w') and the weights -> the map."""
+        """The probes' encodings (batch, probes x width, h', w') and the weights -> the map."""
         weight_features = self.weights_conv(self.weights_fc(weights).reshape(-1, *self.base))
         return self.decoder(torch.cat([encoded, weight_features], dim=1))
 
@@ -165,12 +167,13 @@ MODELS = ("cnn1", "cnn2", "cnn3")
 
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2,
                 padding: str = "zeros") -> nn.Module:
-    """The factory the training rule, the checkpoints and the benchmarks all use. `in_features` is CNN1's
-    coordinate count or CNN3's feature channels; CNN3 has no fully connected stack (`fc_out` unused)."""
+    """The factory the training rule, the checkpoints and the benchmarks all use. `in_features` is the
+    coordinate count d for CNN1 (its input) and CNN2 (which blends the d + 1 probes of a simplex), or CNN3's
+    feature channels; CNN3 has no fully connected stack (`fc_out` unused)."""
     if name == "cnn1":
         return CNN1(in_features, height, width, fc_out, padding)
     if name == "cnn2":
-        return CNN2(height, width, fc_out, padding)
+        return CNN2(height, width, fc_out, padding, probes=in_features + 1)
     if name == "cnn3":
         return CNN3(in_features, height, width, padding)
     raise ValueError(f"unknown model '{name}' (one of {MODELS})")

@@ -1,8 +1,8 @@
-"""Seeded placement of a scene file's procedural objects, and the free space they leave at a height.
+"""Seeded placement of a scene file's procedural objects, and the free space they leave.
 
-Plain data in, plain data out (a scene file's `geometry` mapping, the x-z positions to keep free and the
-ROI height), so that both `config` (held-out sampling) and `scenegen` (building the Mitsuba scene) use
-it without importing each other.
+Plain data in, plain data out (a scene file's `geometry` mapping and the world positions (x, y, z) to keep
+free), so that both `config` (held-out sampling) and `scenegen` (building the Mitsuba scene) use it
+without importing each other.
 """
 from __future__ import annotations
 
@@ -28,19 +28,20 @@ class Placed:
     color: list
     emission: list | None
 
-    def blocks(self, xz: np.ndarray, height: float, clearance: float = 0.0) -> np.ndarray:
-        """Which xz positions at `height` lie inside this object's footprint (grown by clearance)."""
-        if not self.elevation <= height <= self.elevation + self.size[1]:
-            return np.zeros(len(np.asarray(xz).reshape(-1, 2)), dtype=bool)
+    def blocks(self, positions: np.ndarray, clearance: float = 0.0) -> np.ndarray:
+        """Which world positions (n, 3) lie within this object's height span and inside its footprint grown
+        by `clearance` (horizontally only: a plane's positions at the height of an object's top stay)."""
+        positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        within = (positions[:, 1] >= self.elevation) & (positions[:, 1] <= self.elevation + self.size[1])
         half = np.array([self.size[0], self.size[2]]) / 2 + clearance
-        return np.all(np.abs(np.asarray(xz).reshape(-1, 2) - self.center) <= half, axis=1)
+        return within & np.all(np.abs(positions[:, [0, 2]] - self.center) <= half, axis=1)
 
 
-def place_objects(geometry: dict, keep_free: np.ndarray, height: float) -> list[Placed]:
+def place_objects(geometry: dict, keep_free: np.ndarray) -> list[Placed]:
     """Every procedural object of a (validated) `geometry` mapping, seeded by its `seed`. No object is
-    placed where its footprint at `height`, grown by its group's clearance, covers a `keep_free` x-z
-    position; an arrayed object is then left out, a scattered one retries up to 20 spots."""
-    keep_free = np.asarray(keep_free, dtype=np.float64).reshape(-1, 2)
+    placed where it blocks (grown by its group's clearance) a `keep_free` world position (n, 3); an arrayed
+    object is then left out, a scattered one retries up to 20 spots."""
+    keep_free = np.asarray(keep_free, dtype=np.float64).reshape(-1, 3)
     rng = np.random.default_rng(geometry["seed"])
     placed = []
     for group in geometry["objects"]:
@@ -61,16 +62,16 @@ def place_objects(geometry: dict, keep_free: np.ndarray, height: float) -> list[
                     crown_color = group["crown"]["colors"][rng.integers(len(group["crown"]["colors"]))]
                     crown = extents("sphere", crown)
                     parts.append(Placed("sphere", center, elevation + size[1] - 0.2 * crown[1], crown, crown_color, None))
-                if not any(p.blocks(keep_free, height, group["clearance"]).any() for p in parts):
+                if not any(p.blocks(keep_free, group["clearance"]).any() for p in parts):
                     placed.extend(parts)
                     break
     return placed
 
 
-def free_space(objects: list[Placed], xz: np.ndarray, height: float) -> np.ndarray:
-    """Which x-z positions at `height` are not inside any of `objects`' footprints."""
-    xz = np.asarray(xz, dtype=np.float64).reshape(-1, 2)
-    free = np.ones(len(xz), dtype=bool)
+def free_space(objects: list[Placed], positions: np.ndarray) -> np.ndarray:
+    """Which world positions (n, 3) no object blocks."""
+    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    free = np.ones(len(positions), dtype=bool)
     for obj in objects:
-        free &= ~obj.blocks(xz, height)
+        free &= ~obj.blocks(positions)
     return free

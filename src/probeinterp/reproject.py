@@ -1,4 +1,4 @@
-"""Depth-aware probes: what each probe of the enclosing triangle saw, warped to the query point.
+"""Depth-aware probes: what each probe of the enclosing simplex saw, warped to the query point.
 
 Every probe stores, beside its radiance, the radial depth and the surface normal along each pixel-centre
 ray (panorama.read_geometry). Its pixels become world points, and neighbouring points are joined into a
@@ -252,7 +252,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
 
 
 class Reprojection:
-    """The `reproject` method: the enclosing triangle's probes warped to the query (see the module)."""
+    """The `reproject` method: the enclosing simplex's probes warped to the query (see the module)."""
 
     name = NAME
     variant = "torch fp32"
@@ -279,9 +279,9 @@ class Reprojection:
                    triangulation)
 
     def prepare(self, position) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(probe indices, IDW weights, position): the probes of the triangle around the query."""
+        """(probe indices, IDW weights, position): the probes of the simplex around the query."""
         position = np.asarray(position, dtype=np.float64)
-        probes, weights = self.triangulation.idw(position[[0, 2]])
+        probes, weights = self.triangulation.idw(self.triangulation.coordinates(position))
         return probes, weights, position
 
     def warp(self, prepared) -> Warp:
@@ -317,14 +317,16 @@ class Reprojection:
                             f"probes upsampled from {g.height} rows, random radiance (timing only)")
 
 
-FEATURE_CHANNELS = 20  # see features()
+def feature_channels(probes: int) -> int:
+    """CNN3's input channels for a warp of `probes` probes (see features): 20 for a triangle's 3."""
+    return 3 + 3 + 3 * probes + probes + 1 + 1
 
 
 def features(warped: Warp, exposure: float, encoding: str) -> np.ndarray:
-    """What CNN3 sees of one warp, (FEATURE_CHANNELS, h, w) in [0, 1]: the reprojected map, the IDW map and
-    each probe's warped map in the training encoding (3 + 3 + 9), whether each probe agrees with the nearest
-    surface (3), the hole mask (1) and the nearest surface's nearness 1 / (1 + depth in metres) (1; 0 for
-    sky and holes)."""
+    """What CNN3 sees of one warp, (feature_channels(k), h, w) in [0, 1] for k probes: the reprojected map,
+    the IDW map and each probe's warped map in the training encoding (3 + 3 + 3k), whether each probe agrees
+    with the nearest surface (k), the hole mask (1) and the nearest surface's nearness 1 / (1 + depth in
+    metres) (1; 0 for sky and holes)."""
     from .dataset import encode, to_unit  # dataset imports capture; keep reproject importable on its own
 
     def unit(hdr: torch.Tensor) -> np.ndarray:

@@ -54,7 +54,7 @@ class Batches:
         self.targets = torch.from_numpy(self.data.targets).to(self.device)
         self.coords = torch.from_numpy(self.data.coords).to(self.device)
         self.probe_maps = torch.from_numpy(self.data.probe_maps).to(self.device)
-        self.triangles = torch.from_numpy(self.data.triangles).to(self.device)
+        self.simplices = torch.from_numpy(self.data.simplices).to(self.device)
         self.weights = torch.from_numpy(self.data.weights).to(self.device)
 
     def __len__(self) -> int:
@@ -65,7 +65,7 @@ class Batches:
             return (self.coords[index],)
         if self.model == "cnn3":
             return (self.features[index].float() * self.scale,)
-        return self.probe_maps[self.triangles[index]].float() * self.scale, self.weights[index]
+        return self.probe_maps[self.simplices[index]].float() * self.scale, self.weights[index]
 
     def forward(self, model: nn.Module, index: torch.Tensor) -> torch.Tensor:
         """The model's maps for the samples `index`; CNN2 encodes each probe of the batch once (same maps as
@@ -73,7 +73,7 @@ class Batches:
         if self.model == "cnn2":
             if self.probe_units is None:
                 self.probe_units = self.probe_maps.float() * self.scale
-            return model.forward_indexed(self.probe_units, self.triangles[index], self.weights[index])
+            return model.forward_indexed(self.probe_units, self.simplices[index], self.weights[index])
         return model(*self.inputs(index))
 
     def target(self, index: torch.Tensor) -> torch.Tensor:

@@ -5,6 +5,12 @@ additionalProperties: false
 required: [geometry, lighting, roi, probes, grid, points]
 definitions:
   xz: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+  coordinates:
+    description: "a position in the coordinates the scene varies in: [x, z] with roi.height, [x, y, z] with roi.height_range"
+    type: array
+    items: {type: number}
+    minItems: 2
+    maxItems: 3
   xyz: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
   rgb: {type: array, items: {type: number, minimum: 0}, minItems: 3, maxItems: 3}
   range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
@@ -88,15 +94,20 @@ properties:
   roi:
     type: object
     additionalProperties: false
-    required: [height, polygons]
+    description: "where the reflective object moves: the x-z polygons at one height (a plane) or times a height range (a volume)"
+    required: [polygons]
+    oneOf:
+      - {required: [height], description: "planar: coordinates are [x, z]"}
+      - {required: [height_range], description: "a volume: coordinates are [x, y, z]"}
     properties:
       height: {type: number}
+      height_range: {$ref: "#/definitions/range", description: "[lowest, highest] y of a volume ROI"}
       polygons: {type: array, minItems: 1, items: {type: array, minItems: 3, items: {$ref: "#/definitions/xz"}}}
   probes:
     type: object
     additionalProperties: false
     properties:
-      positions: {type: array, items: {$ref: "#/definitions/xz"}}
+      positions: {type: array, items: {$ref: "#/definitions/coordinates"}}
       grids:
         type: array
         items:
@@ -104,21 +115,21 @@ properties:
           additionalProperties: false
           required: [min, max, counts]
           properties:
-            min: {$ref: "#/definitions/xz"}
-            max: {$ref: "#/definitions/xz"}
-            counts: {type: array, items: {type: integer, minimum: 1}, minItems: 2, maxItems: 2}
+            min: {$ref: "#/definitions/coordinates"}
+            max: {$ref: "#/definitions/coordinates"}
+            counts: {type: array, items: {type: integer, minimum: 1}, minItems: 2, maxItems: 3}
   grid:
     type: object
     additionalProperties: false
     required: [origin, spacing]
     properties:
-      origin: {$ref: "#/definitions/xz"}
-      spacing: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 2}
+      origin: {$ref: "#/definitions/coordinates"}
+      spacing: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 3}
   points:
     type: object
     additionalProperties: false
     required: [A, B, C, D]
-    properties: {A: {$ref: "#/definitions/xz"}, B: {$ref: "#/definitions/xz"}, C: {$ref: "#/definitions/xz"}, D: {$ref: "#/definitions/xz"}}
+    properties: {A: {$ref: "#/definitions/coordinates"}, B: {$ref: "#/definitions/coordinates"}, C: {$ref: "#/definitions/coordinates"}, D: {$ref: "#/definitions/coordinates"}}
   render:
     type: object
     additionalProperties: false
