@@ -1,5 +1,5 @@
-# Default: all five scenes, sized for a 2-core CPU (see README, "Default config and its trade-offs").
-scenes: [building, room, forest, corridor, city]
+# Default: the five paper scenes and a volume scene (courtyard), sized for a 2-core CPU (see README, "Default config and its trade-offs").
+scenes: [building, room, forest, corridor, city, courtyard]
 scenes_dir: scenes
 grid_subsample: 2          # every 2nd grid line: about a quarter of each paper grid
 render: {height: 64, width: 128, spp: 64, evaluation_spp: 128, max_depth: 5, seed: 0}  # x each scene's spp scales

@@ -1,5 +1,5 @@
 # CI smoke: the whole DAG in a few minutes on two cores; tiny maps, sparse grids, few steps.
-scenes: [building, corridor]
+scenes: [building, corridor, courtyard]
 scenes_dir: scenes
 grid_subsample: 4
 render: {height: 32, width: 64, spp: 4, max_depth: 3, seed: 0}

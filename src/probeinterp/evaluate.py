@@ -65,15 +65,16 @@ def metric_table(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
 
 def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric: Lpips) -> pd.DataFrame:
     """Every metric of every method at each held-out point (those the capture did not drop as inside
-    geometry): one row per (method, point)."""
+    geometry): one row per (method, point), with the point's world position x, y, z."""
     rows = []
     positions = captured_positions(scene, "heldout", [heldout_dir])
     for name in tqdm(sorted(positions), desc=f"{scene.name}/heldout", unit="point"):
         truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
+        where = dict(zip("xyz", map(float, positions[name])))
         for method_name, method in methods.items():
-            rows.append({"method": method_name, "point": name,
+            rows.append({"method": method_name, "point": name, **where,
                          **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
-    return pd.DataFrame(rows, columns=["method", "point", *ACCURACY_METRICS])
+    return pd.DataFrame(rows, columns=["method", "point", "x", "y", "z", *ACCURACY_METRICS])
 
 
 def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None, bootstrap_samples: int) -> dict:
@@ -99,9 +100,10 @@ def warn_if_noisy(scene: Scene, frame: pd.DataFrame, share: float = 0.1) -> None
 
 
 def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int,
-                     triangulation: Triangulation) -> pd.DataFrame:
+                     triangulation: Triangulation) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per method and metric over the held-out points: the mean with its 95 % bootstrap interval and the
-    paired comparison with IDW (every metric is lower-is-better); how many points lie outside the hull."""
+    paired comparison with IDW (every metric is lower-is-better); how many points lie outside the hull.
+    Also every point's scores (heldout_scores), tidy, with the scene's name."""
     lpips_metric = Lpips()
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
     positions = np.array(list(captured_positions(scene, "heldout", [heldout_dir]).values())).reshape(-1, 3)
@@ -118,7 +120,7 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
             rows.append({"scene": scene.name, "method": method_name, "metric": metric, "points": len(values),
                          "points_outside_hull": outside, "mean": mean, "ci95_low": low, "ci95_high": high, **paired,
                          "lpips_backbone": lpips_metric.backbone if metric == "lpips" else ""})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows), frame.assign(scene=scene.name)[["scene", *frame.columns]]
 
 
 def evaluate_variant(scene: Scene, method, heldout_dir: str | Path, path_positions: np.ndarray, repeats: int) -> dict:

@@ -1,4 +1,4 @@
-"""Figures in the paper's layout: scenes (Fig 5) and triangulations (Fig 3)."""
+"""Figures in the paper's layout (scenes, Fig 5; triangulations, Fig 3; ...) and the volume scenes' views."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -35,26 +35,78 @@ def save(fig, path: str | Path) -> None:
 
 
 def plot_triangulations(scenes: list[Scene], triangulations: list[Triangulation], path: str | Path) -> None:
-    """Per scene: ROI, training grid, Delaunay triangles over the probes, and points A-D."""
+    """Per scene: ROI, training grid, Delaunay triangles over the probes, and points A-D; a volume scene's
+    tetrahedra in a 3-D view (height up)."""
     fig, axes = _grid_of_axes(len(scenes), min(3, len(scenes)), (4.5, 4.5))
-    for ax, scene, tri in zip(axes, scenes, triangulations):
+    for k, (ax, scene, tri) in enumerate(zip(axes, scenes, triangulations)):
+        if tri.dimension == 3:
+            ax.remove()
+            _plot_tetrahedra(fig.add_subplot(*ax.get_subplotspec().get_gridspec().get_geometry(), k + 1,
+                                             projection="3d"), scene, tri)
+            continue
         for polygon in scene.roi_polygons:
             closed = np.vstack([polygon, polygon[:1]])
             ax.fill(closed[:, 0], closed[:, 1], color="0.93", zorder=0)
         grid = np.array(list(scene.grid.values()))
         ax.scatter(grid[:, 0], grid[:, 1], s=2, color="0.6", label="training grid", zorder=1)
-        ax.triplot(tri.positions[:, 0], tri.positions[:, 1], tri.triangles, color="tab:blue", lw=0.8, zorder=2)
+        ax.triplot(tri.positions[:, 0], tri.positions[:, 1], tri.simplices, color="tab:blue", lw=0.8, zorder=2)
         ax.scatter(tri.positions[:, 0], tri.positions[:, 1], s=14, color="tab:blue", label="probes", zorder=3)
         for name, xz in scene.points.items():
             colour = "tab:green" if name in TRAINING_POINTS else "tab:red"
             ax.scatter(*xz, marker="*", s=90, color=colour, zorder=4)
             ax.annotate(name, xz, xytext=(4, 4), textcoords="offset points", fontsize=9, weight="bold")
-        ax.set_title(f"{scene.name}: {len(tri.ids)} probes, {len(tri.triangles)} triangles, {len(grid)} grid points",
+        ax.set_title(f"{scene.name}: {len(tri.ids)} probes, {len(tri.simplices)} triangles, {len(grid)} grid points",
                      fontsize=9)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("z [m]")
         ax.set_aspect("equal")
     axes[0].legend(loc="lower left", fontsize=7)
+    save(fig, path)
+
+
+def _plot_tetrahedra(ax, scene: Scene, tri: Triangulation) -> None:
+    """A volume scene in 3-D, drawn as (x, z, y) so that height is up: the tetrahedra's edges, the probes
+    coloured by height, the training grid and points A-D."""
+    edges = {tuple(sorted((int(s[i]), int(s[j])))) for s in tri.simplices for i in range(4) for j in range(i + 1, 4)}
+    for a, b in sorted(edges):
+        (x0, y0, z0), (x1, y1, z1) = tri.positions[a], tri.positions[b]
+        ax.plot([x0, x1], [z0, z1], [y0, y1], color="tab:blue", lw=0.4, alpha=0.5)
+    grid = np.array(list(scene.grid.values()))
+    ax.scatter(grid[:, 0], grid[:, 2], grid[:, 1], s=2, color="0.6", depthshade=False)
+    ax.scatter(tri.positions[:, 0], tri.positions[:, 2], tri.positions[:, 1], s=16, c=tri.positions[:, 1],
+               cmap="viridis", depthshade=False)
+    for name, (x, y, z) in scene.points.items():
+        ax.scatter([x], [z], [y], marker="*", s=90, color="tab:green" if name in TRAINING_POINTS else "tab:red")
+        ax.text(x, z, y, f" {name}", fontsize=9, weight="bold")
+    ax.set_title(f"{scene.name}: {len(tri.ids)} probes, {len(tri.simplices)} tetrahedra, {len(grid)} grid points",
+                 fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_zlabel("height y [m]")
+    ax.view_init(elev=18, azim=-60)
+
+
+def plot_error_by_height(frames: dict[str, "pd.DataFrame"], methods: list[str], path: str | Path,
+                         metrics: tuple[str, ...] = ("mse", "lpips"), bins: int = 4) -> None:
+    """Volume scenes: each held-out point's error against its height (dots) and the mean over `bins`
+    equal height bands (lines), per method; one row per scene, one column per metric."""
+    fig, axes = plt.subplots(len(frames), len(metrics), figsize=(5 * len(metrics), 3.4 * len(frames)), squeeze=False)
+    colours = {m: f"C{k}" for k, m in enumerate(methods)}
+    for row, (scene, frame) in zip(axes, frames.items()):
+        edges = np.linspace(frame["y"].min(), frame["y"].max(), bins + 1)
+        centres = (edges[:-1] + edges[1:]) / 2
+        band = np.clip(np.digitize(frame["y"], edges[1:-1]), 0, bins - 1)
+        for ax, metric in zip(row, metrics):
+            for method in methods:
+                mine = frame["method"] == method
+                ax.scatter(frame.loc[mine, "y"], frame.loc[mine, metric], s=8, alpha=0.35, color=colours[method])
+                means = [frame.loc[mine & (band == b), metric].mean() for b in range(bins)]
+                ax.plot(centres, means, "-o", ms=3, lw=1.2, color=colours[method], label=method)
+            ax.set_title(f"{scene}: held-out {metric.upper()} by height", fontsize=10)
+            ax.set_xlabel("height y [m]")
+            ax.set_ylabel(metric.upper())
+            ax.grid(alpha=0.3)
+        row[0].legend(fontsize=7, ncol=2)
     save(fig, path)
 
 

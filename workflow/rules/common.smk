@@ -9,6 +9,7 @@ min_version("9.0")
 # Validate the config and every scene file before any job is scheduled: a bad key fails here, by name.
 config.update(pi_config.validate_config(config, "config"))
 SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
+VOLUME_SCENES = [name for name, scene in SCENES.items() if scene.dimension == 3]
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
@@ -123,7 +124,8 @@ def get_final_outputs():
         "results/figures/loss_curves.png",
         "results/tables/loss.csv",
         "results/tables/training_time.csv",
-        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "coverage"]),
+        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "heldout_points", "coverage"]),
+        *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff", "compression"]),

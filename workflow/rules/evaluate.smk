@@ -41,13 +41,14 @@ rule evaluate_scene:
 
 rule evaluate_heldout:
     """The same metrics over a scene's random held-out points: mean and 95 % bootstrap interval, paired
-    differences with IDW, and the noise floor."""
+    differences with IDW, and the noise floor; and every point's scores with its position."""
     input:
         unpack(get_all_method_inputs),
         heldout="results/{scene}/heldout",
         repeat="results/{scene}/heldout-repeat",
     output:
-        "results/{scene}/tables/heldout.csv",
+        summary="results/{scene}/tables/heldout.csv",
+        points="results/{scene}/tables/heldout_points.csv",
     params:
         methods=METHODS,
         bootstrap_samples=config["evaluation"]["bootstrap_samples"],
@@ -69,7 +70,7 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout|coverage|timing|fps|smoothness|compression",
+        table="mse|lpips|flip|heldout|heldout_points|coverage|timing|fps|smoothness|compression",
     log:
         "results/logs/tables/{table}.log",
     conda:

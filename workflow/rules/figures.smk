@@ -13,6 +13,23 @@ rule figure_triangulation:
         "../scripts/figure_triangulation.py"
 
 
+rule figure_error_by_height:
+    """Volume scenes: held-out error of every method against the point's height."""
+    input:
+        points=expand("results/{scene}/tables/heldout_points.csv", scene=VOLUME_SCENES),
+    output:
+        report("results/figures/error_by_height.png", caption="../report/error_by_height.rst", category="Accuracy"),
+    params:
+        scenes=VOLUME_SCENES,
+        methods=FIGURE_METHODS,
+    log:
+        "results/logs/figures/error_by_height.log",
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/figure_error_by_height.py"
+
+
 rule figure_scenes:
     """Paper Fig 5: one ground-truth panorama (point A) per scene."""
     input:

@@ -8,6 +8,8 @@ with logged(snakemake.log[0]):
     metric = snakemake.wildcards.table
     if metric == "heldout":
         write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
+    elif metric == "heldout_points":
+        write_table(frame, snakemake.output[0], index=["scene", "point", "y"], columns="method", values="mse")
     elif metric == "timing":
         write_table(frame, snakemake.output[0], index=["method", "variant", "map_size"], columns="scene",
                     values="total_ms")

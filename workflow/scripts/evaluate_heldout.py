@@ -13,5 +13,7 @@ with logged(snakemake.log[0]):
     methods = load_methods(snakemake.params.methods, Path(snakemake.input.models[0]).parent, snakemake.input.probes,
                            triangulation)
     methods[RepeatRender.name] = RepeatRender(snakemake.input.repeat)
-    frame = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples, triangulation)
-    write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
+    summary, points = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples,
+                                       triangulation)
+    write_table(summary, snakemake.output.summary, index=["metric", "method"], columns="scene", values="mean")
+    write_table(points, snakemake.output.points, index=["point", "y"], columns="method", values="mse")
