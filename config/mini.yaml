@@ -20,3 +20,4 @@ evaluation: {bootstrap_samples: 200}
 speed:
   {repeats: 20, full_size_height: 64, full_size_repeats: 5, loop_frames: 12, frame_size: 32,
    variants: [{scene: corridor, model: cnn1, width: 4, height: 32}]}
+stack_of_planes: {scenes: [courtyard]}  # CI covers the stack-of-planes comparison

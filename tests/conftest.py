@@ -63,16 +63,33 @@ def fake_panorama(position) -> np.ndarray:
     return np.stack([0.2 + 0.1 * x * rows, 0.3 + 0.05 * z * cols, 0.5 * rows * cols], -1).astype(np.float32)
 
 
+def _packed(scene, folder) -> Path:
+    """Fake panoramas at every grid point and probe of `scene` under `folder`, packed to folder/ds.npz."""
+    for capture_set, sub in (("grid", "grid-00"), ("probes", "probes")):
+        for name, position in scene.positions(capture_set).items():
+            write_exr(folder / sub / f"{name}.exr", fake_panorama(position), position)
+    triangulation = Triangulation.build(scene.probes)
+    summary = pack(scene, triangulation, [folder / "grid-00"], folder / "probes", folder / "ds.npz", "ldr")
+    assert summary["samples"] == len(scene.grid)
+    return folder / "ds.npz"
+
+
 @pytest.fixture
 def dataset(make_scene, tmp_path):
     spec = base_scene_spec()
     spec["grid"]["spacing"] = [2, 2]
     spec["points"].update(A=[2.5, 2.5], B=[6.5, 8.5])
     scene = make_scene(spec)
-    for capture_set, folder in (("grid", "grid-00"), ("probes", "probes")):
-        for name, position in scene.positions(capture_set).items():
-            write_exr(tmp_path / folder / f"{name}.exr", fake_panorama(position), position)
-    triangulation = Triangulation.build(scene.probes)
-    summary = pack(scene, triangulation, [tmp_path / "grid-00"], tmp_path / "probes", tmp_path / "ds.npz", "ldr")
-    assert summary["samples"] == len(scene.grid) == 25
-    return tmp_path / "ds.npz"
+    assert len(scene.grid) == 25
+    return _packed(scene, tmp_path)
+
+
+@pytest.fixture
+def volume_dataset(make_scene, tmp_path):
+    """The volume test scene (18 probes at two heights), its grid thinned to 5 x 2 x 5 = 50 samples at 2 heights."""
+    spec = volume_scene_spec()
+    spec["grid"] = {"origin": [0.5, 0.5, 0.5], "spacing": [2, 3, 2]}
+    spec["points"].update(A=[2.5, 3.5, 2.5], B=[6.5, 0.5, 8.5])
+    scene = make_scene(spec, name="volume")
+    assert len(scene.grid) == 50 and scene.dimension == 3
+    return _packed(scene, tmp_path)

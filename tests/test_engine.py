@@ -12,9 +12,11 @@ from probeinterp.methods import CNNMethod, onnx_session
 from probeinterp.train import train
 
 
-@pytest.fixture
-def trained(dataset, tmp_path):
-    """CNN1 and CNN2 trained briefly on the shared fixture dataset: real weights, not random ones."""
+@pytest.fixture(params=["dataset", "volume_dataset"])
+def trained(request, tmp_path):
+    """CNN1 and CNN2 trained briefly on a planar and on a volume fixture dataset (CNN1 on x, z or x, y, z;
+    CNN2 on a triangle's 3 or a tetrahedron's 4 probes): real weights, not random ones."""
+    dataset = request.getfixturevalue(request.param)
     folder = tmp_path / "models"
     for model in ("cnn1", "cnn2"):
         train(model, dataset, folder / f"{model}.pt", width=8, fc_out=64, batch_size=5, epochs=4, lr=2e-3,
@@ -34,9 +36,14 @@ def test_exported_model_matches_torch_and_says_how_to_use_it(trained, tmp_path, 
     assert props["probeinterp.model"] == model
     assert set(json.loads(props["probeinterp.inputs"])) == set(export.input_names(model))
     assert "equirectangular" in props["probeinterp.map_layout"]
-    assert json.loads(props["probeinterp.normalisation"])["axes"] == [0, 2]
-    # onnxruntime runs a batch of other size than the export's, at positions the check did not use
     method = CNNMethod.load(trained / f"{model}.pt")
+    volume = method.triangulation.dimension == 3
+    assert json.loads(props["probeinterp.normalisation"])["axes"] == ([0, 1, 2] if volume else [0, 2])
+    if model == "cnn2":
+        probes = "(batch, 4, 3," if volume else "(batch, 3, 3,"
+        assert json.loads(props["probeinterp.inputs"])["probes"].startswith(probes)
+        assert ("tetrahedron" if volume else "triangle") in props["probeinterp.inputs"]
+    # onnxruntime runs a batch of other size than the export's, at positions the check did not use
     positions = np.array([[1.0, 1.0, 2.0], [7.5, 1.0, 3.3], [9.0, 1.0, 9.5]])
     inputs = method.prepare(positions)
     feed = {name: x.numpy() for name, x in zip(export.input_names(model), inputs)}
@@ -81,7 +88,7 @@ def _zero_weakest_channels(model: torch.nn.Module, keep: int) -> None:
 @pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
 def test_pruning_drops_exactly_the_weakest_channels(trained, model_name):
     """With the channels beyond `keep` made worthless, the pruned network gives the same maps: every slice,
-    including CNN2's decoder input (three copies of the shared encoder's channels, then the weight branch's),
+    including CNN2's decoder input (a copy of the shared encoder's channels per probe, then the weight branch's),
     takes the right channels."""
     from probeinterp.compress import pruned_state
     from probeinterp.models import build_model
@@ -116,17 +123,17 @@ def test_pruned_variant_continues_from_the_snapshot_for_the_remaining_epochs(dat
 
 
 @pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
-def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, tmp_path, model_name, dataset):
+def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, tmp_path, model_name):
     from probeinterp.compress import quantize_checked
     from probeinterp.methods import OnnxRuntimeMethod
 
-    model = trained / f"{model_name}.pt"
+    model, dataset = trained / f"{model_name}.pt", trained.parent / "ds.npz"  # the dataset `trained` used
     export.export_checked(model, tmp_path / "fp32.onnx", tmp_path / "fp32.json")
     report = quantize_checked(model, tmp_path / "fp32.onnx", dataset, tmp_path / "int8.onnx", tmp_path / "int8.json")
     graph = onnx.load(str(tmp_path / "int8.onnx"))
     assert max(o.version for o in graph.opset_import if o.domain in ("", "ai.onnx")) <= 15
     assert {"QuantizeLinear", "DequantizeLinear"} <= {node.op_type for node in graph.graph.node}
-    assert report["calibration_positions"] == 25 and report["mean_ldr_difference"] < 2.0
+    assert report["calibration_positions"] == len(np.load(dataset)["positions"]) and report["mean_ldr_difference"] < 2.0
     method = OnnxRuntimeMethod(CNNMethod.load(model), tmp_path / "int8.onnx", "int8",
                                calibration=np.array([[2.0, 1.0, 3.0], [6.0, 1.0, 7.0]]))
     assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)

@@ -223,17 +223,20 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
               reprojected_path=tmp_path / "short.npz", threads=1, progress=False)
 
 
-def test_cnn2_encoding_each_probe_of_a_batch_once_gives_the_same_maps_and_gradients():
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_cnn2_encoding_each_probe_of_a_batch_once_gives_the_same_maps_and_gradients(dimension):
+    """For a triangle's 3 probes and a tetrahedron's 4."""
     torch.manual_seed(0)
-    model = build_model("cnn2", 32, width=8, fc_out=64)
+    model = build_model("cnn2", 32, width=8, fc_out=64, in_features=dimension)
+    assert model.probes == dimension + 1
     probe_maps = torch.rand(5, 3, 32, 64)
-    triangles = torch.tensor([[0, 1, 2], [2, 1, 0], [3, 4, 0], [0, 1, 2]])  # repeats, in any order
-    weights = torch.softmax(torch.rand(4, 3), dim=1)
-    shared = model.forward_indexed(probe_maps, triangles, weights)
+    simplices = torch.tensor([[0, 1, 2, 3], [2, 1, 0, 4], [3, 4, 0, 1], [0, 1, 2, 3]])[:, : dimension + 1]  # repeats
+    weights = torch.softmax(torch.rand(4, dimension + 1), dim=1)
+    shared = model.forward_indexed(probe_maps, simplices, weights)
     shared.square().mean().backward()
     shared_grads = [p.grad.clone() for p in model.parameters()]
     model.zero_grad()
-    plain = model(probe_maps[triangles], weights)
+    plain = model(probe_maps[simplices], weights)
     plain.square().mean().backward()
     torch.testing.assert_close(shared, plain, rtol=1e-5, atol=1e-6)
     for a, p in zip(shared_grads, model.parameters()):

@@ -358,3 +358,23 @@ def test_contains_agrees_with_locate_in_a_volume(queries):
     for q, flag in zip(x, tri.contains(x)):
         _, dist = closest_barycentric(tri.positions[tri.simplices], q)
         assert flag == (dist.min() == 0.0), (q.tolist(), dist.min())
+
+
+def test_coverage_of_a_volume_counts_the_heights_the_probes_miss(make_scene, caplog):
+    """Probes up to 3.5 m in a 0.5-4.5 m volume: the top quarter of its height lies outside their hull."""
+    from conftest import volume_scene_spec
+    from probeinterp.triangulation import coverage, log_coverage
+
+    spec = volume_scene_spec()
+    spec["probes"]["grids"][0]["max"] = [10, 3.5, 10]
+    spec["points"]["D"] = [8.2, 3.4, 1.9]
+    scene = make_scene(spec)
+    rows = {row["set"]: row for row in coverage(scene, Triangulation.build(scene.probes))}
+    assert rows["roi_area"]["share_outside"] == pytest.approx(0.25, abs=0.01)
+    # grid levels 0.5 .. 4.5 m, 25 points each: the level at 4.5 m is outside
+    assert (rows["grid"]["positions"], rows["grid"]["outside"]) == (125, 25)
+    held = {n: p for n, p in scene.heldout.items() if p[1] > 3.5}
+    assert rows["heldout"]["outside_names"].split() == sorted(held) and rows["points"]["outside"] == 0
+    with caplog.at_level("WARNING"):
+        log_coverage(list(rows.values()), scene)
+    assert "use the closest of the tetrahedra" in caplog.text

@@ -21,6 +21,7 @@ from .panorama import HALF_MAX, read_exr, to_ldr
 from .triangulation import AXES, Triangulation
 
 LOG_SCALE = float(np.log1p(HALF_MAX))
+SAMPLE_ARRAYS = ("targets", "positions", "coords", "simplices", "weights", "names")  # pack's per-sample arrays
 
 
 def encode(hdr: np.ndarray, exposure: float, encoding: str) -> np.ndarray:

@@ -3,6 +3,7 @@ from snakemake.utils import min_version
 import probeinterp.config as pi_config
 from probeinterp.methods import CNN_METHODS, METHODS, NOISE_FLOOR
 from probeinterp.metrics import ACCURACY_METRICS
+from probeinterp.stack import plane_heights
 
 min_version("9.0")
 
@@ -10,6 +11,11 @@ min_version("9.0")
 config.update(pi_config.validate_config(config, "config"))
 SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
 VOLUME_SCENES = [name for name, scene in SCENES.items() if scene.dimension == 3]
+STACK_SCENES = config["stack_of_planes"]["scenes"]
+for _name in STACK_SCENES:
+    if _name not in VOLUME_SCENES:
+        raise ValueError(f"config: stack_of_planes.scenes: '{_name}' is not a volume scene of this config "
+                         f"(volume scenes: {', '.join(VOLUME_SCENES) or 'none'})")
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
@@ -29,6 +35,7 @@ wildcard_constraints:
     model="|".join(MODELS),
     method="|".join(METHODS),
     width="[0-9]+",
+    plane="level[0-9]+",
     height="[0-9]+",
 
 
@@ -117,6 +124,22 @@ def get_compression_inputs(wildcards):
     return inputs
 
 
+def get_planes(wildcards) -> dict[str, float]:
+    """A volume scene's stack of planes: plane name (level<k>) -> the height of the training grid's level k."""
+    heights = plane_heights(get_scene(wildcards).positions("grid").values())
+    return {f"level{k}": height for k, height in enumerate(heights)}
+
+
+def get_plane_models(wildcards):
+    return expand("results/{scene}/planes/{plane}/cnn1.pt", scene=wildcards.scene, plane=get_planes(wildcards))
+
+
+def get_table_inputs(wildcards):
+    """One table's per-scene files: every scene's, or for the stack of planes the scenes it is run for."""
+    scenes = STACK_SCENES if wildcards.table == "stack" else SCENES
+    return expand("results/{scene}/tables/{table}.csv", scene=scenes, table=wildcards.table)
+
+
 def get_final_outputs():
     return [
         "results/figures/triangulation.png",
@@ -126,6 +149,7 @@ def get_final_outputs():
         "results/tables/training_time.csv",
         *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "heldout_points", "coverage"]),
         *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
+        *(["results/tables/stack.csv"] if STACK_SCENES else []),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff", "compression"]),

@@ -65,12 +65,12 @@ rule evaluate_heldout:
 rule combine_table:
     """All scenes' rows of one table, with the paper-layout markdown beside it."""
     input:
-        expand("results/{scene}/tables/{{table}}.csv", scene=SCENES),
+        get_table_inputs,
     output:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout|heldout_points|coverage|timing|fps|smoothness|compression",
+        table="mse|lpips|flip|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
     log:
         "results/logs/tables/{table}.log",
     conda:

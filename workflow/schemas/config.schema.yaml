@@ -163,3 +163,10 @@ properties:
     default: {}
     properties:
       bootstrap_samples: {type: integer, minimum: 100, default: 2000}
+  stack_of_planes:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "volume scenes also trained as a stack of planes, one CNN1 per grid level (config/stack.yaml): results/tables/stack.csv"
+    properties:
+      scenes: {type: array, uniqueItems: true, items: {type: string}, default: []}

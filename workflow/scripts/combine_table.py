@@ -6,7 +6,7 @@ from probeinterp.tables import write_table
 with logged(snakemake.log[0]):
     frame = pd.concat([pd.read_csv(path) for path in snakemake.input], ignore_index=True)
     metric = snakemake.wildcards.table
-    if metric == "heldout":
+    if metric in ("heldout", "stack"):
         write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
     elif metric == "heldout_points":
         write_table(frame, snakemake.output[0], index=["scene", "point", "y"], columns="method", values="mse")

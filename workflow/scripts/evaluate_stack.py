@@ -1,0 +1,18 @@
+from probeinterp.config import load_scene
+from probeinterp.evaluate import evaluate_heldout
+from probeinterp.logs import logged
+from probeinterp.methods import CNNMethod, ProbeBlend
+from probeinterp.stack import BLENDS, PlaneStack, with_ratios
+from probeinterp.tables import write_table
+from probeinterp.triangulation import Triangulation
+
+with logged(snakemake.log[0]):
+    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    triangulation = Triangulation.from_json(snakemake.input.triangulation)
+    planes = [CNNMethod.load(path) for path in snakemake.input.planes]
+    stacks = [PlaneStack(planes, snakemake.params.heights, blend) for blend in BLENDS]
+    methods = {"cnn1": CNNMethod.load(snakemake.input.model), **{stack.name: stack for stack in stacks},
+               "idw": ProbeBlend.from_files("idw", snakemake.input.probes, triangulation)}
+    summary, _ = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples,
+                                  triangulation)
+    write_table(with_ratios(summary), snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")
