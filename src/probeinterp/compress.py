@@ -133,7 +133,7 @@ def training_positions(dataset_path: str | Path) -> np.ndarray:
 def quantize_checked(model_path: str | Path, onnx_path: str | Path, dataset_path: str | Path,
                      out_path: str | Path, report_path: str | Path) -> dict:
     """Quantise a trained model's ONNX file on its training positions; report how far its maps move from
-    fp32 (LDR levels) at every probe and triangle centroid, and the files' sizes."""
+    fp32 (LDR levels) at every probe and simplex centroid, and the files' sizes."""
     method = CNNMethod.load(model_path)
     positions = training_positions(dataset_path)
     quantize_int8(method, onnx_path, out_path, positions)

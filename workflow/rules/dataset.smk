@@ -21,7 +21,7 @@ rule pack_dataset:
 
 
 rule pack_reprojected:
-    """CNN3's inputs: every training sample's triangle of probes warped to its position (depth-aware
+    """CNN3's inputs: every training sample's simplex of probes warped to its position (depth-aware
     reprojection), with the probes' geometry the model keeps."""
     input:
         dataset="results/{scene}/dataset.npz",
