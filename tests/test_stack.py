@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from probeinterp.dataset import Normalisation, TrainingSet
-from probeinterp.stack import PlaneStack, plane_heights, split_planes, with_ratios
+from probeinterp.stack import PlaneStack, plane_heights, split_planes, stack_table
 from probeinterp.train import train
 
 
@@ -95,11 +95,18 @@ def test_a_stack_needs_one_plane_per_rising_height():
         PlaneStack([Constant(1.0)], [1.0], "cubic")
 
 
-def test_ratios_are_to_idw_and_to_the_volume_cnn1():
+def test_the_stack_table_compares_with_idw_and_the_volume_cnn1_point_by_point():
     import pandas as pd
 
     summary = pd.DataFrame({"metric": ["mse"] * 3, "method": ["cnn1", "cnn1_stack_linear", "idw"],
                             "mean": [50.0, 75.0, 100.0]})
-    out = with_ratios(summary)
+    # three points: the stack is worse than the volume CNN1 by 10, 20 and 45
+    points = pd.DataFrame({"point": ["H0", "H1", "H2"] * 3, "method": ["cnn1"] * 3 + ["cnn1_stack_linear"] * 3 + ["idw"] * 3,
+                           "mse": [40.0, 50.0, 60.0, 50.0, 70.0, 105.0, 90.0, 100.0, 110.0]})
+    out = stack_table(summary, points, 500)
     assert out["ratio_to_idw"].tolist() == [0.5, 0.75, 1.0] and out["ratio_to_cnn1"].tolist() == [1.0, 1.5, 2.0]
+    stack = out.set_index("method").loc["cnn1_stack_linear"]
+    assert stack["vs_cnn1_mean"] == pytest.approx(25.0) and stack["vs_cnn1_ci95_low"] >= 10 - 1e-9
+    assert (stack["points_vs_cnn1_better"], stack["points_vs_cnn1_worse"]) == (0, 3)
+    assert out.set_index("method").loc["cnn1", "vs_cnn1_mean"] == 0
     assert json.dumps(out.to_dict())  # plain numbers

@@ -126,6 +126,7 @@ def test_mini_dag_builds(workdir):
     stack = pd.read_csv(results / "tables" / "stack.csv")
     assert set(stack["method"]) == {"cnn1", "cnn1_stack_linear", "cnn1_stack_nearest", "idw"}
     assert set(stack["scene"]) == {"courtyard"} and (stack.loc[stack["method"] == "idw", "ratio_to_idw"] == 1).all()
+    assert stack["vs_cnn1_mean"].notna().all() and (stack.loc[stack["method"] == "cnn1", "ratio_to_cnn1"] == 1).all()
     assert sorted(p.parent.name for p in (results / "courtyard" / "planes").glob("*/cnn1.pt")) == ["level0", "level1"]
     report = run(workdir, "--report", "report.html", "--configfile", "config/mini.yaml")
     assert report.returncode == 0, report.stderr[-2000:]

@@ -77,14 +77,15 @@ def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_m
     return pd.DataFrame(rows, columns=["method", "point", "x", "y", "z", *ACCURACY_METRICS])
 
 
-def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None, bootstrap_samples: int) -> dict:
+def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None, bootstrap_samples: int,
+                      baseline: str = BASELINE) -> dict:
     """`method` against the baseline (IDW), point by point: the mean of the paired differences with its 95 %
     bootstrap interval, and the points where it is better or worse by more than the noise floor there
     (the same metric between two renders of the point); without a floor, by any amount."""
-    diff = (values[method] - values[BASELINE]).to_numpy()
+    diff = (values[method] - values[baseline]).to_numpy()
     mean, low, high = bootstrap_mean(diff, bootstrap_samples)
     beyond = np.abs(diff) > (floor.to_numpy() if floor is not None else 0.0)
-    return {f"vs_{BASELINE}_mean": mean, f"vs_{BASELINE}_ci95_low": low, f"vs_{BASELINE}_ci95_high": high,
+    return {f"vs_{baseline}_mean": mean, f"vs_{baseline}_ci95_low": low, f"vs_{baseline}_ci95_high": high,
             "points_better": int(((diff < 0) & beyond).sum()), "points_worse": int(((diff > 0) & beyond).sum())}
 
 

@@ -79,10 +79,18 @@ class PlaneStack:
         return sum(weight * self.planes[k].predict(position) for k, weight in self.prepare(position))
 
 
-def with_ratios(summary: pd.DataFrame) -> pd.DataFrame:
-    """evaluate.evaluate_heldout's table with each method's mean as a ratio to IDW's and to the volume
-    CNN1's (same metric, same points)."""
+def stack_table(summary: pd.DataFrame, points: pd.DataFrame, bootstrap_samples: int) -> pd.DataFrame:
+    """evaluate.evaluate_heldout's two tables -> its summary with each method's mean as a ratio to IDW's and
+    to the volume CNN1's, and the paired difference with the volume CNN1 (mean, 95 % bootstrap interval,
+    points better / worse) on the same points."""
+    from .evaluate import paired_difference
+
     means = summary.set_index(["metric", "method"])["mean"]
-    return summary.assign(
-        ratio_to_idw=[m / means[(metric, "idw")] for metric, m in zip(summary["metric"], summary["mean"])],
-        ratio_to_cnn1=[m / means[(metric, "cnn1")] for metric, m in zip(summary["metric"], summary["mean"])])
+    rows = []
+    for _, row in summary.iterrows():
+        values = points.pivot(index="point", columns="method", values=row["metric"])
+        paired = paired_difference(values, row["method"], None, bootstrap_samples, baseline="cnn1")
+        rows.append({"ratio_to_idw": row["mean"] / means[(row["metric"], "idw")],
+                     "ratio_to_cnn1": row["mean"] / means[(row["metric"], "cnn1")],
+                     **{key.replace("points_", "points_vs_cnn1_"): value for key, value in paired.items()}})
+    return pd.concat([summary.reset_index(drop=True), pd.DataFrame(rows)], axis=1)
