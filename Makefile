@@ -1,9 +1,10 @@
 # The two commands of README.md: `make run` (main job, default config) and `make test`.
+# `make test-slurm`: the mini config through the SLURM profile on a one-node test cluster (root; README "On a cluster").
 VENV ?= $(if $(VIRTUAL_ENV),$(VIRTUAL_ENV),.venv)
 CORES ?= 2
 STAMP := $(VENV)/.probeinterp-installed
 
-.PHONY: setup run mini test lint report
+.PHONY: setup run mini test test-slurm lint report
 
 setup: $(STAMP)
 
@@ -18,6 +19,9 @@ mini: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q
+
+test-slurm: $(STAMP)
+	VENV=$(VENV) ./scripts/test_slurm.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/snakemake --lint
