@@ -122,7 +122,8 @@ class CNNMethod:
 
     @classmethod
     def load(cls, model_path: str | Path, device: str = "cpu", fast: bool = False) -> "CNNMethod":
-        return cls(torch.load(model_path, map_location=device, weights_only=False), device, fast)
+        # read on the CPU (probe maps and geometry are used as numpy arrays); __init__ moves the network
+        return cls(torch.load(model_path, map_location="cpu", weights_only=False), device, fast)
 
     def check_positions(self) -> np.ndarray:
         """Where reduced precision is checked: every probe (one-hot IDW weights) and every triangle's
@@ -276,13 +277,14 @@ class RepeatRender:
 
 
 def load_methods(names: list[str], models_dir: str | Path, probes_dir: str | Path,
-                 triangulation: Triangulation, fast: bool = False) -> dict:
-    """Methods by name: CNNs from `<models_dir>/<name>.pt`, probe baselines from the probe EXRs."""
+                 triangulation: Triangulation, fast: bool = False, device: str = "cpu") -> dict:
+    """Methods by name: CNNs from `<models_dir>/<name>.pt` (their networks on `device`), probe baselines
+    from the probe EXRs."""
     methods = {}
     probe_maps = None
     for name in names:
         if name in CNN_METHODS:
-            methods[name] = CNNMethod.load(Path(models_dir) / f"{name}.pt", fast=fast)
+            methods[name] = CNNMethod.load(Path(models_dir) / f"{name}.pt", device, fast)
         elif name == REPROJECT:
             methods[name] = Reprojection.from_files(probes_dir, triangulation)
         else:

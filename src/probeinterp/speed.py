@@ -67,6 +67,14 @@ def device_name(device) -> str:
 MIN_TIMED_REPEATS = 10  # a time cap never leaves fewer repeats than this
 
 
+def _wait_for(method) -> None:
+    """Until a CUDA method's queued kernels are done: its run() returns before the GPU has finished, so
+    the prediction's time would otherwise end up in the LDR conversion's (which copies to the host)."""
+    device = getattr(method, "device", None)
+    if device is not None and torch.device(device).type == "cuda":
+        torch.cuda.synchronize(device)
+
+
 def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
                 max_seconds: float | None = None) -> dict:
     """Mean time (ms) over `repeats` consecutive predictions along `positions` (fewer where they pass
@@ -82,6 +90,7 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
         prepared = method.prepare(positions[count % len(positions)])
         t1 = time.perf_counter()
         output = method.run(prepared)
+        _wait_for(method)
         t2 = time.perf_counter()
         method.to_image(output, exposure)
         t3 = time.perf_counter()

@@ -29,11 +29,37 @@ class TrainingError(RuntimeError):
 
 
 def select_device(requested: str) -> torch.device:
+    """training.device: 'cpu', 'cuda', or 'auto' (CUDA where torch finds a GPU, else the CPU)."""
     if requested == "cuda" and not torch.cuda.is_available():
         raise TrainingError("training.device is 'cuda' but no CUDA device is available")
     if requested == "auto":
         requested = "cuda" if torch.cuda.is_available() else "cpu"
     return torch.device(requested)
+
+
+def uses_autocast(dev: torch.device, mixed_precision: bool) -> bool:
+    """Whether training runs its forward pass under bf16 autocast on `dev` (training.mixed_precision), and
+    on CUDA the precision of what stays fp32. A GPU before compute capability 8.0 (Ampere) has no bf16
+    units (torch emulates it, slower than fp32), so it trains in fp32; from 8.0 on, convolutions and
+    matmuls outside autocast use TF32 (10-bit mantissa, no coarser than the bf16 of the forward pass), and
+    cuDNN picks its fastest kernels for the fixed map size (benchmark mode: CUDA training is not bit for
+    bit reproducible anyway, its scatter-add backward being atomic; CPU training is)."""
+    if dev.type != "cuda":
+        return mixed_precision
+    torch.backends.cuda.matmul.fp32_precision = "tf32"
+    torch.backends.cudnn.conv.fp32_precision = "tf32"
+    torch.backends.cudnn.benchmark = True
+    if mixed_precision and torch.cuda.get_device_capability(dev) < (8, 0):
+        log.warning("%s has no bf16 units (compute capability %s < 8.0): training in fp32",
+                    torch.cuda.get_device_name(dev), torch.cuda.get_device_capability(dev))
+        return False
+    return mixed_precision
+
+
+def _on_cpu(state_dict: dict) -> dict:
+    """Weights as CPU tensors (the same tensors when they are there already): a model file written on a GPU
+    loads anywhere, with or without map_location."""
+    return {key: value.detach().cpu() for key, value in state_dict.items()}
 
 
 @dataclass
@@ -168,6 +194,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                 "mixed_precision": mixed_precision, "padding": padding, "gradient_weight": gradient_weight}
     if snapshot_epoch is not None and not 0 < snapshot_epoch < epochs:
         raise TrainingError(f"{scene}/{model_name}: snapshot epoch {snapshot_epoch} is not within 1..{epochs - 1}")
+    autocast = uses_autocast(dev, mixed_precision)
     model = build_model(model_name, height, width, fc_out, in_features, padding).to(dev)
     if initial is not None:
         settings["initial"] = initial[0]
@@ -180,7 +207,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     start_epoch, elapsed = 0, 0.0
     checkpoint_path = out_path.with_name(f"{out_path.stem}.checkpoint.pt")
     if checkpoint_path.exists():
-        state = torch.load(checkpoint_path, map_location=dev, weights_only=False)
+        # on the CPU: the generator's state must be a CPU tensor; load_state_dict moves the rest to `dev`
+        state = torch.load(checkpoint_path, map_location="cpu", weights_only=False)
         if snapshot_epoch is not None and state["epoch"] > snapshot_epoch and not Path(snapshot_path).exists():
             log.warning("ignoring checkpoint %s: it is past epoch %d, whose snapshot %s is missing",
                         checkpoint_path, snapshot_epoch, snapshot_path)
@@ -201,7 +229,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
 
     def model_file(state_dict: dict, summary: dict) -> dict:
         """Everything needed to predict: weights, settings, the inputs' normalisation and the probes."""
-        return {"settings": settings, "state_dict": state_dict, "summary": summary,
+        return {"settings": settings, "state_dict": _on_cpu(state_dict), "summary": summary,
                 "normalisation": data.normalisation.to_dict(), "exposure": data.exposure,
                 "triangulation": data.triangulation.to_dict(), "probe_maps": torch.from_numpy(data.probe_maps),
                 "geometry": None if reprojected is None else {k: v for k, v in reprojected.items() if k != "features"}}
@@ -210,11 +238,15 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                initial=start_epoch, total=epochs)
     for epoch in bar:
         t0 = time.perf_counter()
-        order = torch.randperm(len(batches), generator=generator)
-        total, seen = 0.0, 0
+        # the epoch's order drawn on the CPU (the same on every device), moved to `dev` once
+        order = torch.randperm(len(batches), generator=generator).to(dev)
+        # losses summed and checked on `dev` (float64) at the end of the epoch: a .item() every step would
+        # wait for the GPU each time
+        total = torch.zeros((), dtype=torch.float64, device=dev)
+        worst = torch.zeros((), dtype=torch.float64, device=dev)
+        seen = 0
         for index in order.split(batch_size):
-            index = index.to(dev)
-            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=mixed_precision):
+            with torch.autocast(dev.type, dtype=torch.bfloat16, enabled=autocast):
                 prediction = batches.forward(model, index)
             target = batches.target(index).contiguous(memory_format=torch.channels_last)
             loss = loss_fn(prediction.float(), target)
@@ -222,14 +254,17 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
             optimiser.zero_grad(set_to_none=True)
             objective.backward()
             optimiser.step()
-            value = loss.item() * scale
-            if not math.isfinite(value) or value > max_loss:
-                raise TrainingError(f"{scene}/{model_name}: loss {value:.4g} at epoch {epoch + 1} is "
-                                    f"{'not finite' if not math.isfinite(value) else f'above max_loss {max_loss:g}'}; "
-                                    f"lower training.{model_name}.lr (now {lr}) or check the dataset {dataset_path}")
+            value = loss.detach().double() * scale
             total += value * len(index)
+            worst = torch.maximum(worst, value)  # NaN stays NaN
             seen += len(index)
+        worst, total = worst.item(), total.item()
         elapsed += time.perf_counter() - t0
+        if not math.isfinite(worst) or worst > max_loss:
+            value = worst
+            raise TrainingError(f"{scene}/{model_name}: loss {value:.4g} at epoch {epoch + 1} is "
+                                f"{'not finite' if not math.isfinite(value) else f'above max_loss {max_loss:g}'}; "
+                                f"lower training.{model_name}.lr (now {lr}) or check the dataset {dataset_path}")
         history.append({"epoch": epoch + 1, "loss": total / seen, "elapsed_s": elapsed})
         bar.set_postfix(loss=f"{total / seen:.1f}")
         if epoch + 1 == snapshot_epoch:

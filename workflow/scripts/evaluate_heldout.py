@@ -5,13 +5,14 @@ from probeinterp.evaluate import evaluate_heldout
 from probeinterp.logs import logged
 from probeinterp.methods import RepeatRender, load_methods
 from probeinterp.tables import write_table
+from probeinterp.train import select_device
 from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
     triangulation = Triangulation.from_json(snakemake.input.triangulation)
     methods = load_methods(snakemake.params.methods, Path(snakemake.input.models[0]).parent, snakemake.input.probes,
-                           triangulation)
+                           triangulation, device=str(select_device(snakemake.config["training"]["device"])))
     methods[RepeatRender.name] = RepeatRender(snakemake.input.repeat)
     frame = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples, triangulation)
     write_table(frame, snakemake.output[0], index=["metric", "method"], columns="scene", values="mean")

@@ -6,6 +6,7 @@ from probeinterp.config import load_scene
 from probeinterp.evaluate import predict_points
 from probeinterp.logs import logged
 from probeinterp.methods import load_methods
+from probeinterp.train import select_device
 from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
@@ -13,6 +14,7 @@ with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
     triangulation = Triangulation.from_json(snakemake.input.triangulation)
     models_dir = Path(snakemake.input.models[0]).parent
-    methods = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation)
+    device = str(select_device(snakemake.config["training"]["device"]))  # the CNNs on CUDA where training was
+    methods = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation, device=device)
     for name, method in methods.items():
         predict_points(method, scene, Path(snakemake.output[0]).parent.parent / name)

@@ -10,6 +10,7 @@ from probeinterp.methods import CNN_METHODS, DEPTH_AWARE, load_methods
 from probeinterp.render_loop import RealtimeProbe, loop_path, measure
 from probeinterp.speed import timing_rows
 from probeinterp.tables import write_table
+from probeinterp.train import select_device
 from probeinterp.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
@@ -18,8 +19,9 @@ with logged(snakemake.log[0]):
     speed, render = snakemake.params.speed, snakemake.params.render
     triangulation = Triangulation.from_json(snakemake.input.triangulation)
     models_dir = snakemake.input.models[0].rsplit("/", 1)[0]
-    plain = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation)
-    fast = load_methods(CNN_METHODS, models_dir, snakemake.input.probes, triangulation, fast=True)
+    device = str(select_device(snakemake.config["training"]["device"]))  # the CNNs timed where they trained
+    plain = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation, device=device)
+    fast = load_methods(CNN_METHODS, models_dir, snakemake.input.probes, triangulation, fast=True, device=device)
     points = scene.positions("points")
     path = loop_path(points, speed["loop_frames"])
 
