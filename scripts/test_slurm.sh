@@ -13,6 +13,10 @@ REPO="$(pwd)"
 VENV="$(cd "${VENV:-.venv}" && pwd)"
 WORK="${TEST_SLURM_DIR:-build/test-slurm}"
 CONFIG=config/mini.yaml
+# Both runs give a job at most this many threads: the timing tables record threads, which must agree (the
+# profile asks for up to 8; locally a timing job takes --cores).
+CORES="$(nproc)"
+[ "$CORES" -le 8 ] || CORES=8
 # One run may not take longer than this (seconds): the executor can wait forever on a job it lost track
 # of, so the run is killed (SIGTERM, then SIGKILL a minute later) rather than left to hang CI.
 RUN_LIMIT="${TEST_SLURM_RUN_LIMIT:-2400}"
@@ -50,20 +54,20 @@ partitions:
 EOF
 
 SECONDS=0
-say "local run: snakemake -c2 all --configfile $CONFIG"
-(cd "$WORK/local" && timeout --kill-after=60 "$RUN_LIMIT" "$VENV/bin/snakemake" -c2 all --configfile "$CONFIG") \
+say "local run: snakemake -c$CORES all --configfile $CONFIG"
+(cd "$WORK/local" && timeout --kill-after=60 "$RUN_LIMIT" "$VENV/bin/snakemake" -c"$CORES" all --configfile "$CONFIG") \
   > "$WORK/local.log" 2>&1 || { tail -n 40 "$WORK/local.log" >&2; say "local run failed: $WORK/local.log"; exit 1; }
 local_s=$SECONDS
 
 # The README's cluster command, with what this test cluster needs besides: no account (no accounting
 # storage), job states from squeue (sacct has no database to read here and would wait forever), frequent
-# status checks (jobs take seconds), and threads capped at the node's CPUs (the profile asks for up to 8).
+# status checks (jobs take seconds), and threads capped as in the local run (at most the node's CPUs).
 SECONDS=0
 say "SLURM run: snakemake all --workflow-profile slurm ... --configfile $CONFIG"
 (cd "$WORK/slurm" && timeout --kill-after=60 "$RUN_LIMIT" "$VENV/bin/snakemake" all --workflow-profile slurm \
     --slurm-partition-config "$WORK/partitions.yaml" --slurm-no-account \
     --slurm-status-command squeue --slurm-init-seconds-before-status-checks 5 --seconds-between-status-checks 3 \
-    --max-threads "$(nproc)" --configfile "$CONFIG") \
+    --max-threads "$CORES" --configfile "$CONFIG") \
   > "$WORK/slurm.log" 2>&1 || { tail -n 60 "$WORK/slurm.log" >&2; say "SLURM run failed: $WORK/slurm.log"; exit 1; }
 slurm_s=$SECONDS
 
