@@ -45,7 +45,7 @@ write_config() {
   cpus="$(nproc)"
   mem_mb="$(awk '/^MemTotal:/ {print int($2 / 1024)}' /proc/meminfo)"
   # Memory is neither consumable here (CR_CPU) nor enforced (no cgroups), so the node declares at least the
-  # largest request of workflow/profiles/slurm (32 GB) and that profile is submitted unchanged on a small
+  # largest request of profiles/slurm (32 GB) and that profile is submitted unchanged on a small
   # machine; config_overrides makes slurmd report the declared values instead of refusing to register.
   [ "$mem_mb" -ge 32000 ] || mem_mb=32000
   # Placeholder GPUs, one per CPU so that GPU rules run as many at once as the CPUs allow: null devices of
@@ -100,7 +100,7 @@ MpiDefault=none
 ReturnToService=2
 MailProg=/bin/true
 # Snakemake's executor reads finished jobs' states from squeue here (no accounting storage for sacct):
-# they must stay listed longer than three status checks (workflow/profiles/slurm, scripts/test_slurm.sh).
+# they must stay listed longer than three status checks (profiles/slurm, scripts/test_slurm.sh).
 MinJobAge=3600
 SchedulerParameters=sched_interval=2
 GresTypes=gpu

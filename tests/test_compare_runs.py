@@ -89,4 +89,17 @@ def test_a_local_failed_or_misplaced_job_is_reported():
 
 def test_gpu_rules_of_the_profile():
     assert compare_runs.gpu_rules(REPO / "profiles" / "slurm" / "config.yaml") == {
-        "train", "train_variant", "prune", "speed_scene", "evaluate_variant"}
+        "train", "train_variant", "train_plane", "prune", "speed_scene", "evaluate_variant"}
+
+
+def test_the_profile_gives_every_rule_cluster_resources():
+    """A rule added without memory and run time in the SLURM profile would run with the cluster's defaults."""
+    import re
+
+    import yaml
+
+    rules = {name for smk in (REPO / "workflow" / "rules").glob("*.smk")
+             for name in re.findall(r"^rule (\w+):", smk.read_text(), flags=re.M)}
+    profile = yaml.safe_load((REPO / "profiles" / "slurm" / "config.yaml").read_text())["set-resources"]
+    assert rules == set(profile)
+    assert all({"mem_mb", "runtime"} <= set(resources) for resources in profile.values())

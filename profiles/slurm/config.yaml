@@ -48,3 +48,7 @@ set-resources:
   quantize_int8:        {mem_mb: 16000, runtime: 120}  # calibrated on every training position
   prefilter_points:     {mem_mb: 8000, runtime: 120}
   evaluate_compression: {mem_mb: 16000, runtime: 480}  # ONNX Runtime and torch on the CPU, against IDW
+  figure_error_by_height: {mem_mb: 2000, runtime: 15}
+  plane_dataset:        {mem_mb: 16000, runtime: 30}   # one level of a volume's packed grid (stack of planes)
+  train_plane:          {mem_mb: 16000, runtime: 2880, gpu: 1}   # as train: one CNN1 per level
+  evaluate_stack:       {mem_mb: 16000, runtime: 240}
