@@ -65,8 +65,9 @@ def test_unknown_scene_lists_the_available_ones(mini_config):
         load_scene("atlantis", dict(mini_config, scenes_dir=str(REPO / "scenes")))
 
 
-def _broken(**changes):
-    spec = copy.deepcopy(base_scene_spec())
+def _broken(spec: dict | None = None, **changes):
+    """A scene spec (default: base_scene_spec()) with `parent__key=value` changes."""
+    spec = copy.deepcopy(spec or base_scene_spec())
     for dotted, value in changes.items():
         node = spec
         *parents, key = dotted.split("__")
@@ -211,17 +212,6 @@ def test_a_volume_scene_varies_in_height(make_scene):
     assert not scene.in_roi(np.array([[5.0, 4.6, 5.0], [5.0, 0.4, 5.0]])).any()
 
 
-def _volume(**changes) -> dict:
-    spec = volume_scene_spec()
-    for path, value in changes.items():
-        *parents, key = path.split("__")
-        target = spec
-        for part in parents:
-            target = target[part]
-        target[key] = value
-    return spec
-
-
 @pytest.mark.parametrize("changes, message", [
     ({"points__C": [3.1, 7.7]}, r"points.C: \[3.1, 7.7\] has 2 values; the scene is a volume \(roi.height_range\), "
                                 r"so it needs 3 \(x, y, z\)"),
@@ -236,7 +226,7 @@ def _volume(**changes) -> dict:
 ])
 def test_bad_volume_scene_is_named(make_scene, changes, message):
     with pytest.raises(ConfigError, match=message) as err:
-        make_scene(_volume(**changes))
+        make_scene(_broken(volume_scene_spec(), **changes))
     assert "testscene.yaml" in str(err.value)
 
 
