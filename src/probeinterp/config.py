@@ -13,7 +13,7 @@ from matplotlib.path import Path as PolygonPath
 from scipy.spatial import cKDTree
 
 from .placement import Placed, free_space, place_objects
-from .triangulation import AXES, AXIS_NAMES, DEGENERATE, SIMPLEX_NAMES
+from .triangulation import AXIS_NAMES, DEGENERATE, SIMPLEX_NAMES, to_world
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_DIR = REPO_ROOT / "workflow" / "schemas"
@@ -124,10 +124,7 @@ class Scene:
 
     def to_world(self, coordinates) -> np.ndarray:
         """World positions (n, 3), x, y, z, of coordinates (n, dimension); a plane's at its height."""
-        coordinates = np.asarray(coordinates, dtype=np.float64).reshape(-1, self.dimension)
-        world = np.full((len(coordinates), 3), self.height_range[0])
-        world[:, list(AXES[self.dimension])] = coordinates
-        return world
+        return to_world(coordinates, self.dimension, self.height_range[0])
 
     @property
     def exposure(self) -> float:

@@ -97,10 +97,7 @@ class Triangulation:
 
     def world(self, coordinates, height: float = 0.0) -> np.ndarray:
         """World positions (n, 3) of coordinates (n, d); a plane's at `height`."""
-        coordinates = np.atleast_2d(np.asarray(coordinates, dtype=np.float64))
-        world = np.full((len(coordinates), 3), float(height))
-        world[:, list(AXES[self.dimension])] = coordinates
-        return world
+        return to_world(coordinates, self.dimension, height)
 
     def locate(self, coords) -> tuple[np.ndarray, np.ndarray]:
         """(probe indices (d + 1,), barycentric weights (d + 1,)) of the simplex containing coords, or the
@@ -143,6 +140,14 @@ class Triangulation:
         for k in np.flatnonzero(np.abs(farthest) <= band):
             inside[k] = closest_barycentric(vertices, coords[k])[1].min() == 0.0
         return inside
+
+
+def to_world(coordinates, dimension: int, height: float) -> np.ndarray:
+    """World positions (n, 3) of coordinates (n, dimension) on AXES[dimension]; a plane's at `height`."""
+    coordinates = np.asarray(coordinates, dtype=np.float64).reshape(-1, dimension)
+    world = np.full((len(coordinates), 3), float(height))
+    world[:, list(AXES[dimension])] = coordinates
+    return world
 
 
 def idw_weights(vertices: np.ndarray, coords) -> np.ndarray:
