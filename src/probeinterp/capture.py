@@ -304,3 +304,19 @@ def capture_settings(capture_set: str, render: dict, grid_shards: int) -> dict:
             "evaluation": evaluation,
             # a different base seed gives every position other random numbers (seeds are per position)
             "seed": render["seed"] + 1 if repeat else render["seed"]}
+
+
+def capture_params(capture_set: str, config: dict) -> dict:
+    """Everything one capture set's panoramas depend on besides the scene file: `render`, capture()'s
+    keyword arguments, and `positions`, the config keys its positions are drawn from (the grid's
+    subsampling; for the held-out set also heldout.*, which keeps its distance from the grid). A capture
+    job's params are exactly this, so a config change re-renders only the sets it affects."""
+    render = config["render"]
+    settings = capture_settings(capture_set, render, config["capture"]["grid_shards"])
+    positions = {}
+    if settings["capture_set"] in ("grid", "heldout"):
+        positions["grid_subsample"] = config["grid_subsample"]
+    if settings["capture_set"] == "heldout":
+        positions["heldout"] = config["heldout"]
+    return {"render": {"height": render["height"], "max_depth": render["max_depth"], **settings},
+            "positions": positions}

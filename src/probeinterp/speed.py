@@ -21,6 +21,16 @@ log = logging.getLogger(__name__)
 BF16_TOLERANCE = (1.0, 16.0)
 
 
+def has_bf16_units(device) -> bool:
+    """Whether `device` computes in bf16 natively: a GPU from compute capability 8.0 (Ampere) on, a CPU with
+    AVX-512 BF16 or AMX. Elsewhere bf16 is emulated: on an AVX2-only CPU a bf16 training step of CNN1 is
+    8x slower than fp32 (`python -m probeinterp.bench`), so bf16 is only ever chosen where this holds."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.get_device_capability(device) >= (8, 0)
+    return bool(torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported())
+
+
 def reduced_precision_error(model: torch.nn.Module, inputs: tuple[torch.Tensor, ...],
                             to_images: Callable[[torch.Tensor], np.ndarray], dtype: torch.dtype) -> tuple[float, float]:
     """(mean, max) absolute difference in LDR levels between the images of fp32 and of `dtype` inference
@@ -38,7 +48,7 @@ def optimise_for_inference(model: torch.nn.Module, check: tuple[tuple[torch.Tens
                            bf16: bool | None = None) -> tuple[torch.nn.Module, torch.dtype]:
     """The model ready for fast inference and the dtype its inputs must have.
 
-    `bf16`: None checks bf16 against fp32 on `check` = (inputs, to_images) and keeps it only within
+    `bf16`: None checks bf16 (on hardware with bf16 units, else fp32) against fp32 on `check` = (inputs, to_images) and keeps it only within
     BF16_TOLERANCE; True / False force the choice (a timing twin inherits the decision made for its trained
     model). The fp32 model kept when bf16 is refused has exactly the weights it had (folded batch norm aside).
     """
@@ -46,6 +56,9 @@ def optimise_for_inference(model: torch.nn.Module, check: tuple[tuple[torch.Tens
     if any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules()):
         model = fuse(model)  # folds each BatchNorm into the convolution before it
     model = model.to(memory_format=torch.channels_last)
+    if bf16 is None and not has_bf16_units(next(model.parameters()).device):
+        log.info("bf16 refused: %s has no bf16 units", device_name(next(model.parameters()).device))
+        bf16 = False
     if bf16 is None:
         mean, worst = reduced_precision_error(model, *check, torch.bfloat16)
         bf16 = mean <= BF16_TOLERANCE[0] and worst <= BF16_TOLERANCE[1]

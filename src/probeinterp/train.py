@@ -20,6 +20,7 @@ from tqdm import tqdm
 from .atomic import atomic_path, write_text
 from .dataset import TrainingSet
 from .models import MODELS, build_model, parameter_count
+from .speed import device_name, has_bf16_units
 
 log = logging.getLogger(__name__)
 
@@ -39,19 +40,18 @@ def select_device(requested: str) -> torch.device:
 
 def uses_autocast(dev: torch.device, mixed_precision: bool) -> bool:
     """Whether training runs its forward pass under bf16 autocast on `dev` (training.mixed_precision), and
-    on CUDA the precision of what stays fp32. A GPU before compute capability 8.0 (Ampere) has no bf16
-    units (torch emulates it, slower than fp32), so it trains in fp32; from 8.0 on, convolutions and
-    matmuls outside autocast use TF32 (10-bit mantissa, no coarser than the bf16 of the forward pass), and
-    cuDNN picks its fastest kernels for the fixed map size (benchmark mode: CUDA training is not bit for
-    bit reproducible anyway, its scatter-add backward being atomic; CPU training is)."""
-    if dev.type != "cuda":
-        return mixed_precision
-    torch.backends.cuda.matmul.fp32_precision = "tf32"
-    torch.backends.cudnn.conv.fp32_precision = "tf32"
-    torch.backends.cudnn.benchmark = True
-    if mixed_precision and torch.cuda.get_device_capability(dev) < (8, 0):
-        log.warning("%s has no bf16 units (compute capability %s < 8.0): training in fp32",
-                    torch.cuda.get_device_name(dev), torch.cuda.get_device_capability(dev))
+    on CUDA the precision of what stays fp32. Hardware without bf16 units (speed.has_bf16_units: a GPU
+    before compute capability 8.0, a CPU without AVX-512 BF16 or AMX) emulates it, slower than fp32, so it
+    trains in fp32 (the summary's `precision` says which). On CUDA from 8.0 on, convolutions and matmuls
+    outside autocast use TF32 (10-bit mantissa, no coarser than the bf16 of the forward pass), and cuDNN
+    picks its fastest kernels for the fixed map size (benchmark mode: CUDA training is not bit for bit
+    reproducible anyway, its scatter-add backward being atomic; CPU training is)."""
+    if dev.type == "cuda":
+        torch.backends.cuda.matmul.fp32_precision = "tf32"
+        torch.backends.cudnn.conv.fp32_precision = "tf32"
+        torch.backends.cudnn.benchmark = True
+    if mixed_precision and not has_bf16_units(dev):
+        log.warning("%s has no bf16 units: training in fp32", device_name(dev))
         return False
     return mixed_precision
 
@@ -277,7 +277,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                "epochs": epochs, "batch_size": batch_size, "lr": lr, "samples": len(batches),
                "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
                "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
-               "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding}
+               "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding,
+               "precision": "bf16 autocast" if autocast else "fp32"}
     _atomic_save(model_file(model.state_dict(), summary), out_path)
     if history_path is not None:
         write_text(history_path, "epoch,loss,elapsed_s\n" + "".join(

@@ -6,10 +6,8 @@ rule capture:
     output:
         directory("results/{scene}/{capture_set}"),
     params:
-        render=config["render"],
-        grid_shards=config["capture"]["grid_shards"],
-        heldout=config["heldout"],
-        grid_subsample=config["grid_subsample"],
+        render=lambda wildcards: get_capture_params(wildcards)["render"],
+        positions=lambda wildcards: get_capture_params(wildcards)["positions"],
     threads: 1
     resources:
         mem_mb=2000,

@@ -1,6 +1,7 @@
 from snakemake.utils import min_version
 
 import probeinterp.config as pi_config
+from probeinterp.capture import capture_params
 from probeinterp.methods import CNN_METHODS, METHODS, NOISE_FLOOR
 from probeinterp.metrics import ACCURACY_METRICS
 from probeinterp.stack import plane_heights
@@ -57,6 +58,11 @@ def training_priority(wildcards):
 
 def capture_priority(wildcards):
     return training_priority(wildcards) if wildcards.capture_set.startswith("grid") or wildcards.capture_set == "probes" else 0
+
+
+def get_capture_params(wildcards):
+    """Only what this capture set depends on: a config change re-renders the sets it affects, no others."""
+    return capture_params(wildcards.capture_set, config)
 
 
 def get_scene_file(wildcards):

@@ -60,7 +60,7 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      count: {type: integer, minimum: 0, default: 20}
+      count: {type: integer, minimum: 1, default: 20, description: "held-out points a scene is scored at (the held-out tables need at least one)"}
       seed: {type: integer, minimum: 0, default: 7}
   training:
     type: object
