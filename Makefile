@@ -17,11 +17,14 @@ run: $(STAMP)
 mini: $(STAMP)
 	$(VENV)/bin/snakemake -c$(CORES) all --configfile config/mini.yaml
 
+# The smoke run's copy is kept in build/smoke: make test-slurm reuses it as its local reference run.
+SMOKE_DIR ?= build/smoke
+
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q
+	PROBEINTERP_SMOKE_DIR=$(SMOKE_DIR) $(VENV)/bin/python -m pytest -q --durations=15
 
 test-slurm: $(STAMP)
-	VENV=$(VENV) ./scripts/test_slurm.sh
+	VENV=$(VENV) SMOKE_DIR=$(SMOKE_DIR) ./scripts/test_slurm.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/snakemake --lint

@@ -4,7 +4,9 @@
 # checked against a local run of the same config (scripts/compare_runs.py): same accuracy tables, every
 # job a SLURM job in the partition its resources call for.
 #
-# Scratch copies of the workflow in $TEST_SLURM_DIR (default build/test-slurm): local/ and slurm/.
+# Scratch copies of the workflow in $TEST_SLURM_DIR (default build/test-slurm): local/ and slurm/. The local
+# run is the smoke run of make test where one is complete in $SMOKE_DIR (default build/smoke) with this
+# checkout's workflow files and the same thread cap; otherwise it is run here.
 # A cluster that runs already (scripts/slurm_cluster.sh start) is used and left running; one started here
 # is stopped here, by the PIDs it recorded, however this script ends.
 set -euo pipefail
@@ -12,6 +14,7 @@ cd "$(dirname "$0")/.."
 REPO="$(pwd)"
 VENV="$(cd "${VENV:-.venv}" && pwd)"
 WORK="${TEST_SLURM_DIR:-build/test-slurm}"
+SMOKE="${SMOKE_DIR:-build/smoke}"
 CONFIG=config/mini.yaml
 # Both runs give a job at most this many threads: the timing tables record threads, which must agree (the
 # profile asks for up to 8; locally a timing job takes --cores).
@@ -40,9 +43,10 @@ eval "$(scripts/slurm_cluster.sh env)"
 rm -rf "$WORK"
 mkdir -p "$WORK"
 WORK="$(cd "$WORK" && pwd)"
+WORKFLOW_FILES=(Snakefile workflow config scenes environment.yml)
 for run in local slurm; do
   mkdir -p "$WORK/$run"
-  cp -r Snakefile workflow profiles config scenes environment.yml "$WORK/$run/"
+  cp -r "${WORKFLOW_FILES[@]}" profiles "$WORK/$run/"
 done
 # The site's partition file, as README.md "On a cluster" has one: the executor sends each job to the
 # partition that fits its resources (GPU jobs to gpu: the cpu partition has max_gpu 0).
@@ -53,10 +57,25 @@ partitions:
   gpu: {max_runtime: 2880, max_mem_mb: 32000, max_threads: $(nproc), max_gpu: ${gpus:-1}}
 EOF
 
+# tests/test_workflow.py writes the stamp after a complete run of $CONFIG with -c<cores>
+smoke_matches() {
+  [ -f "$SMOKE/.smoke-complete" ] && [ -d "$SMOKE/results/tables" ] || return 1
+  grep -q "\"cores\": \"-c$CORES\"" "$SMOKE/.smoke-complete" || return 1
+  local item
+  for item in "${WORKFLOW_FILES[@]}"; do
+    diff -rq --exclude=__pycache__ "$item" "$SMOKE/$item" >/dev/null || return 1
+  done
+}
 SECONDS=0
-say "local run: snakemake -c$CORES all --configfile $CONFIG"
-(cd "$WORK/local" && timeout --kill-after=60 "$RUN_LIMIT" "$VENV/bin/snakemake" -c"$CORES" all --configfile "$CONFIG") \
-  > "$WORK/local.log" 2>&1 || { tail -n 40 "$WORK/local.log" >&2; say "local run failed: $WORK/local.log"; exit 1; }
+if smoke_matches; then
+  say "local run: the smoke run of make test in $SMOKE (same workflow files, -c$CORES)"
+  rm -rf "$WORK/local"
+  ln -s "$(cd "$SMOKE" && pwd)" "$WORK/local"
+else
+  say "local run: snakemake -c$CORES all --configfile $CONFIG"
+  (cd "$WORK/local" && timeout --kill-after=60 "$RUN_LIMIT" "$VENV/bin/snakemake" -c"$CORES" all --configfile "$CONFIG") \
+    > "$WORK/local.log" 2>&1 || { tail -n 40 "$WORK/local.log" >&2; say "local run failed: $WORK/local.log"; exit 1; }
+fi
 local_s=$SECONDS
 
 # The README's cluster command, with what this test cluster needs besides: no account (no accounting

@@ -13,16 +13,11 @@ import torch
 from .dataset import Normalisation, decode, to_unit
 from .models import MODELS, build_model
 from .panorama import read_exr, to_ldr
-from .reproject import NAME as REPROJECT
+from .registry import CNN_METHODS, DEPTH_AWARE, METHODS, NOISE_FLOOR, PROBE_METHODS, REPROJECT  # noqa: F401 (re-exported)
 from .reproject import ProbeGeometry, Reprojection, features
 from .speed import optimise_for_inference
 from .triangulation import Triangulation
 
-PROBE_METHODS = ("idw", "barycentric", "nearest")
-CNN_METHODS = MODELS
-METHODS = CNN_METHODS + (REPROJECT,) + PROBE_METHODS
-DEPTH_AWARE = (REPROJECT, "cnn3")  # the methods that warp probes with their depth
-NOISE_FLOOR = "noise_floor"  # not a method: a second render of the truth, scored like one (RepeatRender)
 
 
 class ProbeBlend:

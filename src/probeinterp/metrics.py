@@ -8,10 +8,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import torch
 from scipy import stats
-
-from .lpips_weights import find_backbone
 
 ACCURACY_METRICS = ("mse", "flip", "lpips")  # every one lower-is-better
 
@@ -35,7 +32,9 @@ class Lpips:
     `backbone` names where its AlexNet weights came from (a column of the LPIPS tables)."""
 
     def __init__(self):
-        import lpips
+        import lpips  # torch and the network only where LPIPS is computed: table jobs import this module too
+
+        from .lpips_weights import find_backbone
 
         with warnings.catch_warnings():  # lpips passes torchvision's deprecated `pretrained` argument
             warnings.simplefilter("ignore", UserWarning)
@@ -52,12 +51,14 @@ class Lpips:
         self.backbone = backbone.source
         self.model = model.eval()
 
-    @torch.inference_mode()
     def __call__(self, reference_ldr: np.ndarray, test_ldr: np.ndarray) -> float:
+        import torch
+
         def tensor(img):
             return torch.from_numpy(img.astype(np.float32) / 127.5 - 1).permute(2, 0, 1)[None]
 
-        return float(self.model(tensor(reference_ldr), tensor(test_ldr)).item())
+        with torch.inference_mode():
+            return float(self.model(tensor(reference_ldr), tensor(test_ldr)).item())
 
 
 def bootstrap_mean(values: np.ndarray, samples: int, seed: int = 0) -> tuple[float, float, float]:

@@ -8,6 +8,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from .registry import MODELS  # noqa: F401 (re-exported)
+
 STAGES = 5  # x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
 PADDINGS = ("zeros", "circular")  # how 3x3 convolutions pad across the longitude seam
 
@@ -162,7 +164,6 @@ class CNN3(nn.Module):
         return features[:, :3] + self.head(x)
 
 
-MODELS = ("cnn1", "cnn2", "cnn3")
 
 
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2,

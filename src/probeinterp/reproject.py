@@ -22,9 +22,10 @@ import numpy as np
 import torch
 
 from .panorama import pixel_directions, read_exr, read_geometry, to_ldr
+from .registry import REPROJECT
 from .triangulation import Triangulation
 
-NAME = "reproject"
+NAME = REPROJECT
 # Two neighbouring pixels lie on one surface when their depths differ by at most this many pixel angles
 # (a relative step) ...
 CONTINUOUS_STEPS = 3.0

@@ -2,7 +2,7 @@ from snakemake.utils import min_version
 
 import probeinterp.config as pi_config
 from probeinterp.capture import capture_params
-from probeinterp.methods import CNN_METHODS, METHODS, NOISE_FLOOR
+from probeinterp.registry import CNN_METHODS, METHODS, NOISE_FLOOR
 from probeinterp.metrics import ACCURACY_METRICS
 from probeinterp.stack import plane_heights
 
