@@ -6,7 +6,7 @@
 #
 # Scratch copies of the workflow in $TEST_SLURM_DIR (default build/test-slurm): local/ and slurm/. The local
 # run is the smoke run of make test where one is complete in $SMOKE_DIR (default build/smoke) with this
-# checkout's workflow files and the same thread cap; otherwise it is run here.
+# checkout's workflow files and package (src/) and the same thread cap; otherwise it is run here.
 # A cluster that runs already (scripts/slurm_cluster.sh start) is used and left running; one started here
 # is stopped here, by the PIDs it recorded, however this script ends.
 set -euo pipefail
@@ -62,8 +62,8 @@ smoke_matches() {
   [ -f "$SMOKE/.smoke-complete" ] && [ -d "$SMOKE/results/tables" ] || return 1
   grep -q "\"cores\": \"-c$CORES\"" "$SMOKE/.smoke-complete" || return 1
   local item
-  for item in "${WORKFLOW_FILES[@]}"; do
-    diff -rq --exclude=__pycache__ "$item" "$SMOKE/$item" >/dev/null || return 1
+  for item in "${WORKFLOW_FILES[@]}" src; do  # src: the package that run used, copied beside it
+    diff -rq --exclude=__pycache__ --exclude='*.egg-info' "$item" "$SMOKE/$item" >/dev/null || return 1
   done
 }
 SECONDS=0

@@ -56,6 +56,8 @@ def mini_results(workdir) -> Path:
     result = run(workdir, CORES, "all", *MINI)
     if result.returncode != 0:
         pytest.fail(f"the mini DAG failed:\n{result.stderr[-4000:]}")
+    # the package the run used, beside it: make test-slurm reuses the run only while src/ is unchanged
+    shutil.copytree(REPO / "src", workdir / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     (workdir / STAMP).write_text(json.dumps({"cores": CORES, "config": MINI[1]}))
     return workdir / "results"
 

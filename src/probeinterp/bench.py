@@ -1,7 +1,7 @@
 """Benchmarks that print numbers: training throughput of the two CNNs under the options that might help.
 
-Run: `python -m probeinterp.bench --height 64 --width 32` (ratios within one run are what to compare on
-a shared machine; absolute times vary).
+Run: `python -m probeinterp.bench --height 64 --width 32 --batch 8 16 32 --threads 1 2` (ratios within one run
+are what to compare on a shared machine; absolute times vary).
 """
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import time
 import torch
 from torch import nn
 
-from .models import MODELS, build_model, parameter_count
+from .models import build_model, parameter_count
+from .speed import device_name, has_bf16_units
 
 
 def _inputs(model_name: str, batch: int, height: int) -> tuple[torch.Tensor, ...]:
@@ -53,26 +54,33 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--height", type=int, default=64)
     parser.add_argument("--width", type=int, default=32, help="convolution channels")
     parser.add_argument("--fc-out", type=int, default=384)
-    parser.add_argument("--batch", type=int, default=16)
+    parser.add_argument("--batch", type=int, nargs="+", default=[16], help="one or more batch sizes")
     parser.add_argument("--steps", type=int, default=10)
-    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--threads", type=int, nargs="+", default=[torch.get_num_threads()],
+                        help="one or more thread counts")
+    parser.add_argument("--models", nargs="+", default=["cnn1", "cnn2"], choices=["cnn1", "cnn2"])
     parser.add_argument("--compile", action="store_true", help="also time torch.compile (slow to start)")
     args = parser.parse_args(argv)
-    torch.set_num_threads(args.threads)
+    # bf16 is timed everywhere, so that its cost without bf16 units (emulated) is visible too
     variants = [("eager", {}), ("channels_last", {"channels_last": True}), ("bf16", {"bf16": True}),
                 ("channels_last+bf16", {"channels_last": True, "bf16": True})]
     if args.compile:
         variants.append(("compile", {"compile_model": True}))
-    print(f"map {2 * args.height}x{args.height}, width {args.width}, batch {args.batch}, {args.threads} threads")
-    for model_name in MODELS:
-        params = parameter_count(build_model(model_name, args.height, args.width, args.fc_out))
-        base = None
-        for label, options in variants:
-            options = {"channels_last": False, "bf16": False, "compile_model": False, **options}
-            rate = train_throughput(model_name, args.height, args.width, args.fc_out, args.batch, steps=args.steps,
-                                    **options)
-            base = base or rate
-            print(f"{model_name} ({params:,} params) {label:>20}: {rate:8.1f} samples/s  x{rate / base:.2f}")
+    print(f"map {2 * args.height}x{args.height}, width {args.width}; {device_name('cpu')}, "
+          f"bf16 units: {has_bf16_units('cpu')}")
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for batch in args.batch:
+            print(f"batch {batch}, {threads} threads")
+            for model_name in args.models:
+                params = parameter_count(build_model(model_name, args.height, args.width, args.fc_out))
+                base = None
+                for label, options in variants:
+                    options = {"channels_last": False, "bf16": False, "compile_model": False, **options}
+                    rate = train_throughput(model_name, args.height, args.width, args.fc_out, batch,
+                                            steps=args.steps, **options)
+                    base = base or rate
+                    print(f"  {model_name} ({params:,} params) {label:>20}: {rate:8.1f} samples/s  x{rate / base:.2f}")
 
 
 if __name__ == "__main__":

@@ -82,6 +82,11 @@ def get_training_inputs(wildcards):
     return inputs
 
 
+def get_training_options(wildcards):
+    """The `training` section without the per-model settings: what every training job shares."""
+    return {key: value for key, value in config["training"].items() if key not in MODELS}
+
+
 def get_model_settings(wildcards):
     """Training settings of one model: the config's, with the scene's own width where it sets one."""
     settings = dict(config["training"][wildcards.model])

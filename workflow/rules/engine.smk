@@ -73,7 +73,7 @@ rule prune:
         model="|".join(COMPRESSED_MODELS),
     params:
         settings=get_model_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        training=get_training_options,
         pruning=config["compression"]["pruning"],
     threads: 1  # as rule train
     log:

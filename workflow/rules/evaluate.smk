@@ -73,6 +73,8 @@ rule combine_table:
         table="mse|lpips|flip|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
     log:
         "results/logs/tables/{table}.log",
+    benchmark:
+        "results/benchmarks/tables/{table}.tsv"
     conda:
         CONDA_ENV
     script:
@@ -96,6 +98,8 @@ rule figure_predictions:
         points=FIGURE_POINTS,
     log:
         "results/logs/figures/predictions.log",
+    benchmark:
+        "results/benchmarks/figures/predictions.tsv"
     conda:
         CONDA_ENV
     script:

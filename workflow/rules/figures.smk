@@ -7,6 +7,8 @@ rule figure_triangulation:
         report("results/figures/triangulation.png", caption="../report/triangulation.rst", category="Scenes"),
     log:
         "results/logs/figures/triangulation.log",
+    benchmark:
+        "results/benchmarks/figures/triangulation.tsv"
     conda:
         CONDA_ENV
     script:
@@ -24,6 +26,8 @@ rule figure_error_by_height:
         methods=FIGURE_METHODS,
     log:
         "results/logs/figures/error_by_height.log",
+    benchmark:
+        "results/benchmarks/figures/error_by_height.tsv"
     conda:
         CONDA_ENV
     script:
@@ -40,6 +44,8 @@ rule figure_scenes:
         exposures=[scene.exposure for scene in SCENES.values()],
     log:
         "results/logs/figures/scenes.log",
+    benchmark:
+        "results/benchmarks/figures/scenes.tsv"
     conda:
         CONDA_ENV
     script:

@@ -38,6 +38,8 @@ rule tradeoff:
         figure=report("results/figures/tradeoff.png", caption="../report/tradeoff.rst", category="Speed"),
     log:
         "results/logs/tables/tradeoff.log",
+    benchmark:
+        "results/benchmarks/tables/tradeoff.tsv"
     conda:
         CONDA_ENV
     script:
@@ -54,6 +56,8 @@ rule figure_smoothness:
         scenes=list(SCENES),
     log:
         "results/logs/figures/smoothness.log",
+    benchmark:
+        "results/benchmarks/figures/smoothness.tsv"
     conda:
         CONDA_ENV
     script:
@@ -70,7 +74,7 @@ rule train_variant:
         summary="results/{scene}/models/variants/{model}_w{width}_h{height}_summary.json",
     params:
         settings=get_variant_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        training=get_training_options,
     threads: 1  # as rule train
     log:
         "results/logs/train/{scene}/variants/{model}_w{width}_h{height}.log",
@@ -96,6 +100,8 @@ rule evaluate_variant:
     threads: WHOLE_MACHINE  # timed alone, as speed_scene
     log:
         "results/logs/evaluate/{scene}/variants/{model}_w{width}_h{height}.log",
+    benchmark:
+        "results/benchmarks/evaluate/{scene}/variants/{model}_w{width}_h{height}.tsv"
     conda:
         CONDA_ENV
     script:

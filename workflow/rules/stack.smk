@@ -8,6 +8,8 @@ rule plane_dataset:
         height=lambda wildcards: get_planes(wildcards)[wildcards.plane],
     log:
         "results/logs/planes/{scene}/{plane}_dataset.log",
+    benchmark:
+        "results/benchmarks/planes/{scene}/{plane}_dataset.tsv"
     conda:
         CONDA_ENV
     script:
@@ -26,7 +28,7 @@ rule train_plane:
         model="cnn1",
     params:
         settings=get_model_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        training=get_training_options,
     threads: 1  # as rule train
     resources:
         mem_mb=4000,

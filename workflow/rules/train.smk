@@ -10,7 +10,7 @@ rule train:
         snapshot="results/{scene}/models/{model}_snapshot.pt",
     params:
         settings=get_model_settings,
-        training=lambda wildcards: {k: v for k, v in config["training"].items() if k not in MODELS},
+        training=get_training_options,
         snapshot_epoch=get_snapshot_epoch,
     threads: 1  # two 1-thread trainings at once: 1.5x the samples/s of one 2-thread training on 2 cores
     resources:
@@ -35,6 +35,8 @@ rule table_training:
         time=report("results/tables/training_time.csv", caption="../report/training_time.rst", category="Training"),
     log:
         "results/logs/tables/training.log",
+    benchmark:
+        "results/benchmarks/tables/training.tsv"
     conda:
         CONDA_ENV
     script:
@@ -51,6 +53,8 @@ rule figure_loss_curves:
         runs=[(scene, model) for scene in SCENES for model in MODELS],
     log:
         "results/logs/figures/loss_curves.log",
+    benchmark:
+        "results/benchmarks/figures/loss_curves.tsv"
     conda:
         CONDA_ENV
     script:
