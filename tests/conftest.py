@@ -12,6 +12,12 @@ from probeinterp.triangulation import Triangulation
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_collection_modifyitems(items):
+    """The smoke DAG's tests first: under xdist (make test) its module then starts at once in one worker,
+    and the unit tests run in the other beside it instead of after it."""
+    items.sort(key=lambda item: item.get_closest_marker("smoke") is None)
+
+
 @pytest.fixture
 def mini_config():
     return load_config(REPO / "config" / "mini.yaml")
