@@ -164,8 +164,6 @@ class CNN3(nn.Module):
         return features[:, :3] + self.head(x)
 
 
-
-
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int = 2,
                 padding: str = "zeros") -> nn.Module:
     """The factory the training rule, the checkpoints and the benchmarks all use. `in_features` is the
