@@ -92,6 +92,28 @@ def test_capture_settings_of_every_set():
         capture_settings("grid-00-repeat", render, 2)
 
 
+def test_capture_params_hold_only_what_each_set_depends_on(mini_config):
+    """A capture job's params: what its panoramas depend on, so that a config edit re-renders only the sets
+    it affects (the smoke DAG pins the same with dry runs)."""
+    from probeinterp.capture import capture_params
+
+    def params(capture_set, **changes):
+        config = {**mini_config, **{key: dict(mini_config[key], **value) for key, value in changes.items()}}
+        return capture_params(capture_set, config)
+
+    sets = ["probes", "points", "points-repeat", "heldout", "heldout-repeat", "grid-00", "grid-01"]
+    edits = {"heldout": {"seed": 8}, "capture": {"grid_shards": 3}, "render": {"evaluation_spp": 99}}
+    affected = {"heldout": {"heldout", "heldout-repeat"}, "capture": {"grid-00", "grid-01"},
+                "render": {"points", "points-repeat", "heldout", "heldout-repeat"}}
+    for key, edit in edits.items():
+        changed = {s for s in sets if params(s, **{key: edit}) != params(s)}
+        assert changed == affected[key], key
+    grid_subsample = {s for s in sets if capture_params(s, dict(mini_config, grid_subsample=2)) != params(s)}
+    assert grid_subsample == {"heldout", "heldout-repeat", "grid-00", "grid-01"}  # held-out points keep off the grid
+    assert params("grid-01")["render"] == {"height": 32, "max_depth": 3, "capture_set": "grid", "shard_index": 1,
+                                           "shard_count": 2, "spp": 4, "evaluation": False, "seed": 0}
+
+
 def test_evaluation_points_use_the_scenes_evaluation_spp_scale(make_scene):
     spec = base_scene_spec()
     spec["render"] = {"spp_scale": 2, "evaluation_spp_scale": 8}

@@ -48,6 +48,13 @@ def test_wrong_type_is_named():
         validate_config(config, "mini.yaml")
 
 
+def test_an_empty_heldout_set_is_refused_by_name():
+    config = read_yaml(REPO / "config" / "mini.yaml")
+    config["heldout"]["count"] = 0
+    with pytest.raises(ConfigError, match=r"(?s)mini.yaml: .*heldout.count: 0 is less than the minimum of 1"):
+        validate_config(config, "mini.yaml")
+
+
 def test_width_must_be_twice_height():
     config = read_yaml(REPO / "config" / "mini.yaml")
     config["render"]["width"] = 128
