@@ -68,7 +68,7 @@ smoke_matches() {
 }
 SECONDS=0
 if smoke_matches; then
-  say "local run: the smoke run of make test in $SMOKE (same workflow files, -c$CORES)"
+  say "local run: the smoke run of make test in $SMOKE (same workflow files and package, -c$CORES)"
   rm -rf "$WORK/local"
   ln -s "$(cd "$SMOKE" && pwd)" "$WORK/local"
 else

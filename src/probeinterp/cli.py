@@ -13,7 +13,8 @@ from pathlib import Path
 
 from . import bench
 from .config import read_yaml
-from .methods import METHODS, load_methods
+from .methods import load_methods
+from .registry import METHODS
 from .panorama import to_ldr, write_exr
 from .prefilter import DEFAULT_SAMPLES, write_engine_maps
 from .triangulation import Triangulation

@@ -10,9 +10,9 @@ from tqdm import tqdm
 
 from .capture import captured_positions
 from .config import POINT_NAMES, TRAINING_POINTS, Scene
-from .registry import NOISE_FLOOR
 from .metrics import ACCURACY_METRICS, Lpips, bootstrap_mean, flip_map, mse
 from .panorama import read_exr, to_ldr, write_exr
+from .registry import NOISE_FLOOR
 from .triangulation import Triangulation
 
 log = logging.getLogger(__name__)

@@ -11,13 +11,12 @@ import numpy as np
 import torch
 
 from .dataset import Normalisation, decode, to_unit
-from .models import MODELS, build_model
+from .models import build_model
 from .panorama import read_exr, to_ldr
-from .registry import CNN_METHODS, DEPTH_AWARE, METHODS, NOISE_FLOOR, PROBE_METHODS, REPROJECT  # noqa: F401 (re-exported)
+from .registry import CNN_METHODS, NOISE_FLOOR, PROBE_METHODS, REPROJECT
 from .reproject import ProbeGeometry, Reprojection, features
 from .speed import optimise_for_inference
 from .triangulation import Triangulation
-
 
 
 class ProbeBlend:

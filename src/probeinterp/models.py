@@ -8,7 +8,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .registry import MODELS  # noqa: F401 (re-exported)
+from .registry import MODELS
 
 STAGES = 5  # x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
 PADDINGS = ("zeros", "circular")  # how 3x3 convolutions pad across the longitude seam

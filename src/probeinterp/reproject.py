@@ -25,7 +25,6 @@ from .panorama import pixel_directions, read_exr, read_geometry, to_ldr
 from .registry import REPROJECT
 from .triangulation import Triangulation
 
-NAME = REPROJECT
 # Two neighbouring pixels lie on one surface when their depths differ by at most this many pixel angles
 # (a relative step) ...
 CONTINUOUS_STEPS = 3.0
@@ -255,7 +254,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
 class Reprojection:
     """The `reproject` method: the enclosing simplex's probes warped to the query (see the module)."""
 
-    name = NAME
+    name = REPROJECT
     variant = "torch fp32"
 
     def __init__(self, geometry: ProbeGeometry, triangulation: Triangulation, inputs_label: str = "captured probes"):

@@ -48,16 +48,17 @@ def optimise_for_inference(model: torch.nn.Module, check: tuple[tuple[torch.Tens
                            bf16: bool | None = None) -> tuple[torch.nn.Module, torch.dtype]:
     """The model ready for fast inference and the dtype its inputs must have.
 
-    `bf16`: None checks bf16 (on hardware with bf16 units, else fp32) against fp32 on `check` = (inputs, to_images) and keeps it only within
-    BF16_TOLERANCE; True / False force the choice (a timing twin inherits the decision made for its trained
+    `bf16`: None checks bf16 against fp32 on `check` = (inputs, to_images) where the hardware has bf16 units
+    (fp32 elsewhere) and keeps it only within BF16_TOLERANCE; True / False force the choice (a timing twin inherits the decision made for its trained
     model). The fp32 model kept when bf16 is refused has exactly the weights it had (folded batch norm aside).
     """
     model = model.eval()
     if any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules()):
         model = fuse(model)  # folds each BatchNorm into the convolution before it
     model = model.to(memory_format=torch.channels_last)
-    if bf16 is None and not has_bf16_units(next(model.parameters()).device):
-        log.info("bf16 refused: %s has no bf16 units", device_name(next(model.parameters()).device))
+    device = next(model.parameters()).device
+    if bf16 is None and not has_bf16_units(device):
+        log.info("bf16 refused: %s has no bf16 units", device_name(device))
         bf16 = False
     if bf16 is None:
         mean, worst = reduced_precision_error(model, *check, torch.bfloat16)

@@ -19,7 +19,8 @@ from tqdm import tqdm
 
 from .atomic import atomic_path, write_text
 from .dataset import TrainingSet
-from .models import MODELS, build_model, parameter_count
+from .models import build_model, parameter_count
+from .registry import MODELS
 from .speed import device_name, has_bf16_units
 
 log = logging.getLogger(__name__)

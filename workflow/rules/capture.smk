@@ -6,8 +6,7 @@ rule capture:
     output:
         directory("results/{scene}/{capture_set}"),
     params:
-        render=lambda wildcards: get_capture_params(wildcards)["render"],
-        positions=lambda wildcards: get_capture_params(wildcards)["positions"],
+        capture=get_capture_params,
     threads: 1
     resources:
         mem_mb=2000,

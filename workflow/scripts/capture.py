@@ -3,6 +3,6 @@ from probeinterp.config import load_scene
 from probeinterp.logs import logged
 
 with logged(snakemake.log[0]):
-    # params.positions (grid_subsample, heldout) are what load_scene draws this set's positions from
+    # params.capture["positions"] (grid_subsample, heldout) are what load_scene draws this set's positions from
     capture(load_scene(snakemake.wildcards.scene, snakemake.config), out_dir=snakemake.output[0],
-            threads=snakemake.threads, **snakemake.params.render)
+            threads=snakemake.threads, **snakemake.params.capture["render"])

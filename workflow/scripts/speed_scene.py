@@ -6,7 +6,8 @@ from PIL import Image
 from probeinterp.capture import PanoramaRenderer
 from probeinterp.config import load_scene
 from probeinterp.logs import logged
-from probeinterp.methods import CNN_METHODS, DEPTH_AWARE, load_methods
+from probeinterp.methods import load_methods
+from probeinterp.registry import CNN_METHODS, DEPTH_AWARE
 from probeinterp.render_loop import RealtimeProbe, loop_path, measure
 from probeinterp.speed import timing_rows
 from probeinterp.tables import write_table
