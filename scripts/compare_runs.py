@@ -9,6 +9,7 @@
    others in the cpu partition without one.
 
 Usage: compare_runs.py --local DIR --slurm DIR --snakemake-log FILE --jobcomp FILE --gpus FILE --profile FILE
+Tables only (two runs of any kind, e.g. before and after a refactor): compare_runs.py --local DIR --slurm DIR
 """
 from __future__ import annotations
 
@@ -135,20 +136,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--local", type=Path, required=True, help="workdir of the local run")
     parser.add_argument("--slurm", type=Path, required=True, help="workdir of the SLURM run")
-    parser.add_argument("--snakemake-log", type=Path, required=True, help="output of the SLURM run's snakemake")
-    parser.add_argument("--jobcomp", type=Path, required=True, help="the cluster's jobcomp/filetxt log")
-    parser.add_argument("--gpus", type=Path, required=True, help="the cluster's log of each job's GPUs")
-    parser.add_argument("--profile", type=Path, required=True, help="the SLURM profile the run used")
+    jobs = parser.add_argument_group("the SLURM run's jobs (all four, or none: tables only)")
+    jobs.add_argument("--snakemake-log", type=Path, help="output of the SLURM run's snakemake")
+    jobs.add_argument("--jobcomp", type=Path, help="the cluster's jobcomp/filetxt log")
+    jobs.add_argument("--gpus", type=Path, help="the cluster's log of each job's GPUs")
+    jobs.add_argument("--profile", type=Path, help="the SLURM profile the run used")
     args = parser.parse_args(argv)
+    job_files = [args.snakemake_log, args.jobcomp, args.gpus, args.profile]
+    if any(job_files) and not all(job_files):
+        parser.error("--snakemake-log, --jobcomp, --gpus and --profile go together")
 
     matched, problems = compare_tables(args.local / "results", args.slurm / "results")
     for name, timed in matched.items():
         print(f"table {name}: equal" + (f" (timed columns not compared: {', '.join(timed)})" if timed else ""))
-    per_rule, job_problems = check_jobs(args.snakemake_log.read_text(), args.jobcomp.read_text(),
-                                        args.gpus.read_text(), gpu_rules(args.profile))
-    problems += job_problems
-    print(f"SLURM jobs: {sum(per_rule.values())} ({', '.join(f'{r} {n}' for r, n in sorted(per_rule.items()))}; "
-          f"with a GPU: {', '.join(sorted(r for r in per_rule if r in gpu_rules(args.profile)))})")
+    if all(job_files):
+        per_rule, job_problems = check_jobs(args.snakemake_log.read_text(), args.jobcomp.read_text(),
+                                            args.gpus.read_text(), gpu_rules(args.profile))
+        problems += job_problems
+        print(f"SLURM jobs: {sum(per_rule.values())} ({', '.join(f'{r} {n}' for r, n in sorted(per_rule.items()))}; "
+              f"with a GPU: {', '.join(sorted(r for r in per_rule if r in gpu_rules(args.profile)))})")
     for problem in problems:
         print(f"FAIL: {problem}", file=sys.stderr)
     return 1 if problems else 0

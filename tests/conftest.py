@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import yaml
 
-from probeinterp.config import load_config, load_scene
-from probeinterp.dataset import pack
-from probeinterp.panorama import write_exr
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.panorama import write_exr
+from probeinterp.learning.dataset import pack
+from probeinterp.scene.config import load_config, load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 REPO = Path(__file__).resolve().parents[1]
 

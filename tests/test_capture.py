@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
-
 from conftest import REPO, base_scene_spec
-from probeinterp.capture import PanoramaRenderer, capture, shard
-from probeinterp.config import ConfigError
-from probeinterp.panorama import direction_to_pixel, read_exr
+
+from probeinterp.capture.render import PanoramaRenderer, capture, shard
+from probeinterp.core.panorama import direction_to_pixel, read_exr
+from probeinterp.scene.config import ConfigError
 
 
 def _marker(position, colour):
@@ -78,8 +78,7 @@ def test_malformed_xml_is_named(make_scene, tmp_path):
 
 
 def test_capture_settings_of_every_set():
-    from probeinterp.capture import capture_settings
-
+    from probeinterp.capture.settings import capture_settings
     render = {"spp": 16, "evaluation_spp": 64, "seed": 3}
     assert capture_settings("grid-01", render, 2) == {"capture_set": "grid", "shard_index": 1, "shard_count": 2,
                                                       "spp": 16, "evaluation": False, "seed": 3}
@@ -95,8 +94,7 @@ def test_capture_settings_of_every_set():
 def test_capture_params_hold_only_what_each_set_depends_on(mini_config):
     """A capture job's params: what its panoramas depend on, so that a config edit re-renders only the sets
     it affects (the smoke DAG pins the same with dry runs)."""
-    from probeinterp.capture import capture_params
-
+    from probeinterp.capture.settings import capture_params
     def params(capture_set, **changes):
         config = {**mini_config, **{key: dict(mini_config[key], **value) for key, value in changes.items()}}
         return capture_params(capture_set, config)

@@ -4,8 +4,8 @@ import yaml
 from PIL import Image
 
 from probeinterp.cli import main
-from probeinterp.panorama import to_ldr, write_exr
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.panorama import to_ldr, write_exr
+from probeinterp.scene.triangulation import Triangulation
 
 
 def test_predict_png_uses_the_scene_files_exposure(tmp_path):
@@ -29,8 +29,7 @@ def test_predict_png_uses_the_scene_files_exposure(tmp_path):
 
 def test_predict_reproject_from_probes_with_geometry_and_a_clear_error_without(tmp_path):
     """Probes inside a 10 m sphere of constant radiance: reprojected anywhere inside, the map is that radiance."""
-    from probeinterp.panorama import pixel_directions, read_exr
-
+    from probeinterp.core.panorama import pixel_directions, read_exr
     scene_dir = tmp_path / "results" / "dome"
     probes = {"P0": [0.0, 0.0], "P1": [4.0, 0.0], "P2": [0.0, 4.0]}
     Triangulation.build({k: np.array(v) for k, v in probes.items()}).to_json(scene_dir / "triangulation.json")
@@ -48,14 +47,14 @@ def test_predict_reproject_from_probes_with_geometry_and_a_clear_error_without(t
     np.testing.assert_allclose(position, [1, 1, 1])
     write_exr(scene_dir / "probes" / "P1.exr", np.full((16, 32, 3), 0.3, np.float32), [4.0, 1.0, 0.0])
     import pytest
-    from probeinterp.panorama import PanoramaError
+
+    from probeinterp.core.panorama import PanoramaError
     with pytest.raises(PanoramaError, match="P1.exr.*no probe geometry"):
         main(["predict", str(scene_dir), "--method", "reproject", "--at", "1", "1", "1", "--out", str(tmp_path / "x.exr")])
 
 
 def test_predict_writes_the_ggx_chain_and_cube_faces_an_engine_loads(tmp_path):
-    from probeinterp.prefilter import read_prefiltered_exr
-
+    from probeinterp.engine.prefilter import read_prefiltered_exr
     scene_dir = tmp_path / "results" / "lobby"
     probes = {"P0": [0.0, 0.0], "P1": [4.0, 0.0], "P2": [0.0, 4.0]}
     Triangulation.build({k: np.array(v) for k, v in probes.items()}).to_json(scene_dir / "triangulation.json")

@@ -2,7 +2,6 @@
 import importlib.util
 
 import pytest
-
 from conftest import REPO
 
 spec = importlib.util.spec_from_file_location("compare_runs", REPO / "scripts" / "compare_runs.py")

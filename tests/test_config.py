@@ -2,9 +2,9 @@ import copy
 
 import numpy as np
 import pytest
-
 from conftest import REPO, base_scene_spec, volume_scene_spec
-from probeinterp.config import ConfigError, load_config, load_scene, read_yaml, validate_config
+
+from probeinterp.scene.config import ConfigError, load_config, load_scene, read_yaml, validate_config
 
 
 def test_shipped_configs_and_scenes_validate():
@@ -148,8 +148,7 @@ def test_speed_variants_are_checked():
 
 @pytest.mark.parametrize("subsample", [1, 2])
 def test_heldout_points_keep_their_distance_from_probes_and_training_grid(make_scene, mini_config, subsample):
-    from probeinterp.config import HELDOUT_MIN_SPACINGS
-
+    from probeinterp.scene.config import HELDOUT_MIN_SPACINGS
     spec = base_scene_spec()
     spec["points"]["B"] = [4.5, 6.5]  # on the grid at both subsamples
     config = dict(mini_config, grid_subsample=subsample, heldout={"count": 200, "seed": 3})
@@ -179,20 +178,19 @@ def test_config_does_not_import_scenegen():
     import subprocess
     import sys
 
-    code = ("import sys; from probeinterp.config import load_config, load_scene; "
+    code = ("import sys; from probeinterp.scene.config import load_config, load_scene; "
             f"cfg = dict(load_config({str(REPO / 'config' / 'mini.yaml')!r}), scenes_dir={str(REPO / 'scenes')!r}); "
             "s = load_scene('building', cfg); s.heldout; s.objects; "
-            "assert 'probeinterp.scenegen' not in sys.modules, 'config imported scenegen'")
+            "assert 'probeinterp.scene.scenegen' not in sys.modules, 'config imported scenegen'")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    import probeinterp.config as config_module
+    import probeinterp.scene.config as config_module
 
     assert "scenegen" not in open(config_module.__file__).read()
 
 
 def test_heldout_points_lie_in_free_space_and_object_centres_do_not(make_scene):
-    from probeinterp.placement import free_space
-
+    from probeinterp.scene.placement import free_space
     spec = base_scene_spec()
     spec["geometry"]["objects"] = [{"shape": "cube", "placement": "scatter", "count": 30, "region": [[0, 0], [10, 10]],
                                     "size": {"x": [0.2, 0.4], "y": [2, 3], "z": [0.2, 0.4]}, "clearance": 0.05}]
@@ -246,8 +244,7 @@ def test_a_planar_scene_refuses_heights(make_scene):
 
 
 def test_objects_block_a_volume_only_within_their_height_span(make_scene):
-    from probeinterp.placement import free_space
-
+    from probeinterp.scene.placement import free_space
     spec = volume_scene_spec()  # a 1 m box between the grid points; the probes start above it
     spec["probes"]["grids"][0]["min"] = [0, 1.5, 0]
     spec["geometry"]["objects"] = [{"shape": "cube", "placement": "array", "count": 1, "start": [3.5, 3.5], "step": [0, 0],

@@ -3,14 +3,17 @@ probe-map / weight pairing CNN2 sees in packing, training and prediction."""
 import numpy as np
 import pytest
 import torch
-
 from conftest import base_scene_spec, fake_panorama
-from probeinterp.capture import shard
-from probeinterp.dataset import TrainingSet, encode, pack
-from probeinterp.methods import CNNMethod, ProbeBlend
-from probeinterp.panorama import to_ldr, write_exr
-from probeinterp.train import Batches, train
-from probeinterp.triangulation import EPSILON, Triangulation
+
+from probeinterp.capture.render import shard
+from probeinterp.core.encoding import encode
+from probeinterp.core.panorama import to_ldr, write_exr
+from probeinterp.learning.dataset import TrainingSet, pack
+from probeinterp.learning.training import Batches, train
+from probeinterp.methods.cnn import CNNMethod
+from probeinterp.methods.probes import ProbeBlend
+from probeinterp.methods.registry import MODEL_REGISTRY
+from probeinterp.scene.triangulation import EPSILON, Triangulation
 
 # one constant radiance per probe, far enough apart to give distinct 8-bit codes: a map names its probe
 PROBE_RADIANCE = [0.01, 0.05, 0.15, 0.35, 0.8]
@@ -116,7 +119,7 @@ def test_packed_cnn2_probe_maps_pair_with_their_idw_weights(packed):
         maps = data.probe_maps[data.simplices[s]].astype(np.float64)
         assert_pairing(triangulation, maps, data.weights[s], positions[s, [0, 2]], f"packed sample {s}")
     # what training hands the network is the same pairing
-    batches = Batches(data, "cnn2", torch.device("cpu"))
+    batches = Batches(data, MODEL_REGISTRY["cnn2"].inputs, torch.device("cpu"))
     maps, weights = batches.inputs(torch.as_tensor(asymmetric))
     for row, s in enumerate(asymmetric):
         assert_pairing(triangulation, maps[row].numpy() * 255, weights[row].numpy(), positions[s, [0, 2]],
@@ -138,7 +141,7 @@ def test_cnn2_prepare_pairs_probe_maps_with_their_idw_weights_as_in_training(pac
     data = TrainingSet.load(path)
     with np.load(path) as raw:
         positions = raw["positions"]
-    batch_maps, batch_weights = Batches(data, "cnn2", torch.device("cpu")).inputs(torch.arange(len(positions)))
+    batch_maps, batch_weights = Batches(data, MODEL_REGISTRY["cnn2"].inputs, torch.device("cpu")).inputs(torch.arange(len(positions)))
     maps, weights = method.prepare(positions)
     torch.testing.assert_close(maps, batch_maps, rtol=0, atol=1e-6)
     torch.testing.assert_close(weights, batch_weights, rtol=0, atol=1e-7)

@@ -3,7 +3,7 @@ queries are replaced, the decisions are the code's own."""
 import pytest
 import torch
 
-from probeinterp import train
+from probeinterp.learning import training as train
 
 
 @pytest.fixture
@@ -36,8 +36,7 @@ def test_cpu_training_keeps_the_config_and_the_backends(restore_backends, monkey
 def test_cpus_without_bf16_units_train_and_infer_in_fp32(monkeypatch, caplog):
     """An AVX2-only CPU emulates bf16 (8x slower than fp32 for CNN1): neither training nor the optimised
     inference chooses it there, whatever the config asks."""
-    from probeinterp.speed import optimise_for_inference
-
+    from probeinterp.methods.inference import optimise_for_inference
     fake_cpu(monkeypatch, bf16_units=False)
     with caplog.at_level("WARNING"):
         assert train.uses_autocast(torch.device("cpu"), True) is False

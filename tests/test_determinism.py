@@ -5,13 +5,12 @@ import sys
 
 import numpy as np
 import yaml
-
 from conftest import REPO, base_scene_spec
 
 CHILD = """
 import sys, numpy as np
-from probeinterp.capture import PanoramaRenderer
-from probeinterp.config import load_config, load_scene
+from probeinterp.capture.render import PanoramaRenderer
+from probeinterp.scene.config import load_config, load_scene
 cfg = dict(load_config(sys.argv[1]), grid_subsample=1, scenes_dir=sys.argv[2])
 scene = load_scene("lamps", cfg)
 np.save(sys.argv[3], PanoramaRenderer(scene, 16, 2, 3).render(scene.positions("probes")["P00"], seed=5))
@@ -45,8 +44,7 @@ def test_two_processes_render_identical_panoramas(tmp_path):
 def test_training_twice_from_one_dataset_gives_bit_identical_weights(dataset, tmp_path):
     import torch
 
-    from probeinterp.train import train
-
+    from probeinterp.learning.training import train
     for name in ("cnn1", "cnn2"):
         weights = []
         for run in ("first", "second"):  # bf16 autocast on, as in the default config

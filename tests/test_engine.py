@@ -7,9 +7,12 @@ import onnx
 import pytest
 import torch
 
-from probeinterp import export
-from probeinterp.methods import CNNMethod, onnx_session
-from probeinterp.train import train
+from probeinterp.engine import export
+from probeinterp.evaluation.timing import timing_twin
+from probeinterp.learning.training import train
+from probeinterp.methods.cnn import CNNMethod
+from probeinterp.methods.onnx import onnx_session
+from probeinterp.methods.registry import MODEL_REGISTRY
 
 
 @pytest.fixture(params=["dataset", "volume_dataset"])
@@ -34,7 +37,7 @@ def test_exported_model_matches_torch_and_says_how_to_use_it(trained, tmp_path, 
     assert max(o.version for o in loaded.opset_import if o.domain in ("", "ai.onnx")) <= 15
     props = {p.key: p.value for p in loaded.metadata_props}
     assert props["probeinterp.model"] == model
-    assert set(json.loads(props["probeinterp.inputs"])) == set(export.input_names(model))
+    assert set(json.loads(props["probeinterp.inputs"])) == set(MODEL_REGISTRY[model].inputs.names)
     assert "equirectangular" in props["probeinterp.map_layout"]
     method = CNNMethod.load(trained / f"{model}.pt")
     volume = method.triangulation.dimension == 3
@@ -46,7 +49,7 @@ def test_exported_model_matches_torch_and_says_how_to_use_it(trained, tmp_path, 
     # onnxruntime runs a batch of other size than the export's, at positions the check did not use
     positions = np.array([[1.0, 1.0, 2.0], [7.5, 1.0, 3.3], [9.0, 1.0, 9.5]])
     inputs = method.prepare(positions)
-    feed = {name: x.numpy() for name, x in zip(export.input_names(model), inputs)}
+    feed = {name: x.numpy() for name, x in zip(MODEL_REGISTRY[model].inputs.names, inputs)}
     outputs = onnx_session(path).run(None, feed)[0]
     np.testing.assert_allclose(outputs, method.run(inputs).numpy(), atol=1e-4)
 
@@ -69,8 +72,7 @@ def test_an_export_that_does_not_match_torch_is_refused_and_removed(trained, tmp
 def _zero_weakest_channels(model: torch.nn.Module, keep: int) -> None:
     """Zero every hidden convolution's filters beyond the first `keep` (and their batch norms' scale), so
     that dropping exactly those channels cannot change the network's output."""
-    from probeinterp.compress import _convs
-
+    from probeinterp.learning.pruning import _convs
     stacks = [(model.conv, "conv", True)] if hasattr(model, "conv") else [
         (model.encoder, "encoder", False), (model.weights_conv, "weights_conv", False), (model.decoder, "decoder", True)]
     modules = dict(model.named_modules())
@@ -90,9 +92,8 @@ def test_pruning_drops_exactly_the_weakest_channels(trained, model_name):
     """With the channels beyond `keep` made worthless, the pruned network gives the same maps: every slice,
     including CNN2's decoder input (a copy of the shared encoder's channels per probe, then the weight branch's),
     takes the right channels."""
-    from probeinterp.compress import pruned_state
-    from probeinterp.models import build_model
-
+    from probeinterp.learning.pruning import pruned_state
+    from probeinterp.methods.registry import build_model
     method = CNNMethod.load(trained / f"{model_name}.pt")
     _zero_weakest_channels(method.model, keep=5)
     settings = method.settings
@@ -105,8 +106,7 @@ def test_pruning_drops_exactly_the_weakest_channels(trained, model_name):
 
 
 def test_pruned_variant_continues_from_the_snapshot_for_the_remaining_epochs(dataset, tmp_path):
-    from probeinterp.compress import pruned_initial
-
+    from probeinterp.learning.pruning import pruned_initial
     summary = train("cnn1", dataset, tmp_path / "cnn1.pt", width=8, fc_out=64, batch_size=5, epochs=6, lr=2e-3,
                     threads=1, progress=False, snapshot_epoch=4, snapshot_path=tmp_path / "snap.pt")
     snapshot = torch.load(tmp_path / "snap.pt", weights_only=False)
@@ -124,9 +124,8 @@ def test_pruned_variant_continues_from_the_snapshot_for_the_remaining_epochs(dat
 
 @pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
 def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, tmp_path, model_name):
-    from probeinterp.compress import quantize_checked
-    from probeinterp.methods import OnnxRuntimeMethod
-
+    from probeinterp.engine.quantize import quantize_checked
+    from probeinterp.methods.onnx import OnnxRuntimeMethod
     model, dataset = trained / f"{model_name}.pt", trained.parent / "ds.npz"  # the dataset `trained` used
     export.export_checked(model, tmp_path / "fp32.onnx", tmp_path / "fp32.json")
     report = quantize_checked(model, tmp_path / "fp32.onnx", dataset, tmp_path / "int8.onnx", tmp_path / "int8.json")
@@ -137,5 +136,6 @@ def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, 
     method = OnnxRuntimeMethod(CNNMethod.load(model), tmp_path / "int8.onnx", "int8",
                                calibration=np.array([[2.0, 1.0, 3.0], [6.0, 1.0, 7.0]]))
     assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
-    twin = method.resized(64)
-    assert twin.variant == "onnxruntime int8" and twin.to_image(twin.run(twin.prepare([3.0, 1.0, 4.0]))).shape == (64, 128, 3)
+    twin = timing_twin(method, 64)
+    assert twin.variant == "onnxruntime int8"
+    assert twin.to_image(twin.run(twin.prepare([3.0, 1.0, 4.0])), twin.exposure).shape == (64, 128, 3)

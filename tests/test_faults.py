@@ -6,10 +6,10 @@ import sys
 import time
 
 import numpy as np
-
 from conftest import base_scene_spec
-from probeinterp.capture import capture
-from probeinterp.panorama import read_exr
+
+from probeinterp.capture.render import capture
+from probeinterp.core.panorama import read_exr
 
 
 def _spawn(code: str) -> subprocess.Popen:
@@ -28,7 +28,7 @@ def _wait_for(condition, timeout=120):
 def test_sigkill_during_training_resumes_from_the_checkpoint(dataset, tmp_path):
     model = tmp_path / "cnn1.pt"
     checkpoint = tmp_path / "cnn1.checkpoint.pt"
-    call = (f"from probeinterp.train import train; train('cnn1', {str(dataset)!r}, {str(model)!r}, width=8, fc_out=64, "
+    call = (f"from probeinterp.learning.training import train; train('cnn1', {str(dataset)!r}, {str(model)!r}, width=8, fc_out=64, "
             f"batch_size=5, epochs=400, lr=1e-3, threads=1, checkpoint_every=3, progress=False, "
             f"history_path={str(tmp_path / 'h.csv')!r})")
     victim = _spawn(call)
@@ -53,7 +53,7 @@ def test_sigkill_during_capture_keeps_finished_panoramas(make_scene, tmp_path):
     make_scene(spec)  # writes <tmp>/scenes/testscene.yaml
     out = tmp_path / "grid"
     config = {"scenes": ["testscene"], "scenes_dir": str(tmp_path / "scenes"), "grid_subsample": 1}
-    call = (f"from probeinterp.config import validate_config, load_scene; from probeinterp.capture import capture; "
+    call = (f"from probeinterp.scene.config import validate_config, load_scene; from probeinterp.capture.render import capture; "
             f"cfg = validate_config({json.dumps(config)}); "
             f"capture(load_scene('testscene', cfg), 'grid', {str(out)!r}, height=32, spp=64, max_depth=3)")
     victim = _spawn(call)

@@ -5,14 +5,25 @@ import json
 
 import numpy as np
 import pytest
-
 from conftest import REPO, base_scene_spec
-from probeinterp.backend import mitsuba
-from probeinterp.capture import (DROPPED_FILE, INSIDE_BACKFACE_SHARE, INSIDE_CLEARANCE, INSIDE_RAYS, PanoramaRenderer,
-                                 capture, captured_positions, contact_measures, fibonacci_directions, find_contacts,
-                                 read_dropped, scene_contacts)
-from probeinterp.config import ConfigError, load_config, load_scene
-from probeinterp.dataset import pack
+
+from probeinterp.capture.render import (
+    DROPPED_FILE,
+    INSIDE_BACKFACE_SHARE,
+    INSIDE_CLEARANCE,
+    INSIDE_RAYS,
+    PanoramaRenderer,
+    capture,
+    captured_positions,
+    contact_measures,
+    fibonacci_directions,
+    find_contacts,
+    read_dropped,
+    scene_contacts,
+)
+from probeinterp.learning.dataset import pack
+from probeinterp.scene.backend import mitsuba
+from probeinterp.scene.config import ConfigError, load_config, load_scene
 
 # tests/data/xml_scene.xml with the ball moved and grown to the user's 1.2 m
 BALL_XML = """<scene version="3.0.0">
@@ -89,7 +100,7 @@ def test_grid_point_inside_a_ball_is_dropped_recorded_and_packed_without(make_sc
     assert len(inside) == 1 and not in_ball(scene.positions("probes"), centre)
     assert PanoramaRenderer(scene, 8, 4, 2).render(scene.positions("grid")[inside[0]]).max() == 0  # black inside
     shards = [tmp_path / "results" / f"grid-{k:02d}" for k in range(2)]
-    with caplog.at_level("WARNING", logger="probeinterp.capture"):
+    with caplog.at_level("WARNING", logger="probeinterp.capture.render"):
         stats = [capture(scene, "grid", shards[k], height=8, spp=1, max_depth=2, shard_index=k, shard_count=2)
                  for k in range(2)]
     assert sorted(sum((s["dropped"] for s in stats), [])) == inside
@@ -107,8 +118,7 @@ def test_grid_point_inside_a_ball_is_dropped_recorded_and_packed_without(make_sc
     again = capture(scene, "grid", shards[0], height=8, spp=1, max_depth=2, shard_index=0, shard_count=2)
     assert again["rendered"] == 0
     capture(scene, "probes", tmp_path / "results" / "probes", height=8, spp=1, max_depth=2)
-    from probeinterp.triangulation import Triangulation
-
+    from probeinterp.scene.triangulation import Triangulation
     summary = pack(scene, Triangulation.build(scene.probes), shards, tmp_path / "results" / "probes",
                    tmp_path / "ds.npz", "ldr")
     assert summary["samples"] == len(scene.grid) - 1 and summary["dropped_inside_geometry"] == 1

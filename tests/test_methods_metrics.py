@@ -4,14 +4,16 @@ import pytest
 import torch
 from torch.fx.experimental.optimization import fuse
 
-from probeinterp.methods import CNNMethod, ProbeBlend
-from probeinterp.metrics import bootstrap_mean, flip_map, mse
-from probeinterp.panorama import direction_to_pixel, to_ldr
-from probeinterp.render_loop import MirrorSphereView, frame_changes, path_through, run_loop
-from probeinterp.speed import optimise_for_inference, reduced_precision_error, time_method
-from probeinterp.tables import pareto_front
-from probeinterp.train import train
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.panorama import direction_to_pixel, to_ldr
+from probeinterp.evaluation.metrics import bootstrap_mean, flip_map, mse
+from probeinterp.evaluation.render_loop import MirrorSphereView, frame_changes, path_through, run_loop
+from probeinterp.evaluation.tables import pareto_front
+from probeinterp.evaluation.timing import time_method, timing_twin
+from probeinterp.learning.training import train
+from probeinterp.methods.cnn import CNNMethod
+from probeinterp.methods.inference import optimise_for_inference, reduced_precision_error
+from probeinterp.methods.probes import ProbeBlend
+from probeinterp.scene.triangulation import Triangulation
 
 PROBES = {"P0": np.array([0.0, 0.0]), "P1": np.array([10.0, 0.0]), "P2": np.array([0.0, 10.0]),
           "P3": np.array([10.0, 10.0])}
@@ -46,13 +48,15 @@ def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
         method = CNNMethod.load(tmp_path / f"{name}.pt")
         hdr = method.predict([3.0, 1.0, 4.0])
         assert hdr.shape == (32, 64, 3) and np.isfinite(hdr).all()
-        np.testing.assert_array_equal(to_ldr(hdr), method.to_image(method.run(method.prepare([3.0, 1.0, 4.0]))))
+        output = method.run(method.prepare([3.0, 1.0, 4.0]))
+        np.testing.assert_array_equal(to_ldr(hdr), method.to_image(output, method.exposure))
         fast = CNNMethod.load(tmp_path / f"{name}.pt", fast=True)
-        diff = np.abs(fast.to_image(fast.run(fast.prepare([3.0, 1.0, 4.0]))).astype(int) - to_ldr(hdr).astype(int))
-        assert diff.mean() <= 1.0 and diff.max() <= 16  # speed.BF16_TOLERANCE, or fp32 kept
-        twin = method.resized(64)
+        fast_ldr = fast.to_image(fast.run(fast.prepare([3.0, 1.0, 4.0])), fast.exposure)
+        diff = np.abs(fast_ldr.astype(int) - to_ldr(hdr).astype(int))
+        assert diff.mean() <= 1.0 and diff.max() <= 16  # inference.BF16_TOLERANCE, or fp32 kept
+        twin = timing_twin(method, 64)
         assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
-        assert fast.resized(64).dtype == fast.dtype  # a timing twin inherits the bf16 decision
+        assert timing_twin(fast, 64).dtype == fast.dtype  # a timing twin inherits the bf16 decision
 
 
 def _ldr(output: torch.Tensor) -> np.ndarray:
@@ -60,14 +64,13 @@ def _ldr(output: torch.Tensor) -> np.ndarray:
 
 
 def test_a_refused_bf16_check_leaves_the_fp32_weights_bit_identical(monkeypatch):
-    import probeinterp.speed as speed
-    from probeinterp.models import build_model
-
+    import probeinterp.methods.inference as inference
+    from probeinterp.methods.registry import build_model
     torch.manual_seed(0)
     model = build_model("cnn1", 32, 8, 64).eval()
     before = {k: v.clone() for k, v in model.state_dict().items()}
     example = (torch.rand(4, 2),)
-    monkeypatch.setattr(speed, "BF16_TOLERANCE", (0.0, 0.0))
+    monkeypatch.setattr(inference, "BF16_TOLERANCE", (0.0, 0.0))
     kept, dtype = optimise_for_inference(model, (example, _ldr))
     assert dtype == torch.float32
     for key, value in model.state_dict().items():
@@ -81,8 +84,7 @@ def test_a_refused_bf16_check_leaves_the_fp32_weights_bit_identical(monkeypatch)
 
 
 def test_bf16_error_is_measured_on_ldr_images():
-    from probeinterp.models import build_model
-
+    from probeinterp.methods.registry import build_model
     torch.manual_seed(1)
     model = build_model("cnn1", 32, 8, 64).eval()
     example = (torch.rand(3, 2),)
@@ -92,8 +94,7 @@ def test_bf16_error_is_measured_on_ldr_images():
 
 
 def test_folding_batch_norm_keeps_the_output():
-    from probeinterp.models import build_model
-
+    from probeinterp.methods.registry import build_model
     torch.manual_seed(0)
     model = build_model("cnn1", 32, 8, 64)
     model.train()
@@ -166,17 +167,15 @@ def test_time_method_reports_both_times(blends):
 
 
 def test_timing_rows_label_full_size_twins(blends):
-    from probeinterp.speed import timing_rows
-
-    rows = timing_rows("s", {"idw": blends["idw"]}, np.array([[3.0, 1, 4]]), 0.0, repeats=3, full_height=32,
+    from probeinterp.evaluation.timing import timing_rows
+    rows = timing_rows("s", [blends["idw"]], np.array([[3.0, 1, 4]]), 0.0, repeats=3, full_height=32,
                        full_repeats=2)
     assert [(r["map_size"], r["weights"], r["repeats"]) for r in rows] == [
         ("16x8", "captured probes", 3), ("64x32", "synthetic probes (timing only)", 2)]
 
 
 def test_inference_benchmark_times_all_three_backends(dataset, tmp_path):
-    from probeinterp.bench import inference_times
-
+    from probeinterp.evaluation.bench import inference_times
     train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=5, epochs=1, lr=1e-3, progress=False)
     times = inference_times(str(tmp_path / "m.pt"), 32, repeats=2)
     assert "torch fp32 eager" in times and "onnxruntime fp32" in times and len(times) == 3
@@ -193,8 +192,8 @@ class _NoisyRenderer:
 
 
 def test_render_noise_is_taken_out_of_the_ground_truth_frame_change():
-    from probeinterp.render_loop import RealtimeProbe, denoised, noise_change
-
+    from probeinterp.evaluation.render_loop import denoised, noise_change
+    from probeinterp.methods.realtime import RealtimeProbe
     probe = RealtimeProbe(_NoisyRenderer())
     path = np.stack([np.arange(12.0), np.zeros(12), np.zeros(12)], axis=1)
     maps = [probe.to_image(probe.run(p), 0.0) for p in path]
@@ -207,9 +206,8 @@ def test_render_noise_is_taken_out_of_the_ground_truth_frame_change():
 
 
 def test_repeat_render_is_found_by_position_and_a_missing_one_is_named(tmp_path):
-    from probeinterp.methods import RepeatRender
-    from probeinterp.panorama import write_exr
-
+    from probeinterp.core.panorama import write_exr
+    from probeinterp.methods.repeat import RepeatRender
     write_exr(tmp_path / "H000.exr", np.full((8, 16, 3), 0.25, np.float32), [123.456789, 1.0, -0.1])
     write_exr(tmp_path / "H001.exr", np.full((8, 16, 3), 0.75, np.float32), [3.0, 1.0, 4.0])
     repeat = RepeatRender(tmp_path)
@@ -220,8 +218,7 @@ def test_repeat_render_is_found_by_position_and_a_missing_one_is_named(tmp_path)
 
 
 def test_paired_difference_counts_only_points_beyond_the_noise_floor():
-    from probeinterp.evaluate import paired_difference
-
+    from probeinterp.evaluation.evaluate import paired_difference
     values = pd.DataFrame({"idw": [10.0, 10.0, 10.0, 10.0], "cnn1": [5.0, 9.5, 12.0, 14.0]})
     floor = pd.Series([1.0, 1.0, 1.0, 1.0])
     result = paired_difference(values, "cnn1", floor, 500)
@@ -232,8 +229,7 @@ def test_paired_difference_counts_only_points_beyond_the_noise_floor():
 
 
 def test_rough_sphere_of_a_constant_world_is_that_constant_and_a_bright_spot_spreads(blends):
-    from probeinterp.render_loop import RoughSphereView, run_rough_loop
-
+    from probeinterp.evaluation.render_loop import RoughSphereView, run_rough_loop
     background = np.zeros((8, 16, 3), np.uint8)
     constant = np.full((16, 32, 3), 0.3, np.float32)
     view = RoughSphereView(33, 16, background, 0.5, [0.0, 0.5, 1.0])
@@ -252,8 +248,7 @@ def test_rough_sphere_of_a_constant_world_is_that_constant_and_a_bright_spot_spr
 def test_a_timing_cap_stops_a_slow_method_early_but_never_below_the_minimum(blends):
     import time as clock
 
-    from probeinterp.speed import MIN_TIMED_REPEATS
-
+    from probeinterp.evaluation.timing import MIN_TIMED_REPEATS
     class Slow:
         def prepare(self, position):
             return position

@@ -3,8 +3,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from probeinterp.panorama import (PanoramaError, direction_to_pixel, latlong_to_direction, pixel_directions,
-                                  read_exr, to_ldr, write_exr)
+from probeinterp.core.panorama import (
+    PanoramaError,
+    direction_to_pixel,
+    latlong_to_direction,
+    pixel_directions,
+    read_exr,
+    to_ldr,
+    write_exr,
+)
 
 
 @pytest.mark.parametrize("name, direction, col", [

@@ -6,10 +6,20 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.integrate import quad
 
-from probeinterp.panorama import HALF_MAX, PanoramaError, pixel_directions, write_exr
-from probeinterp.prefilter import (CUBE_FACE_LAYOUT, box_pyramid, cube_face_directions, latlong_to_cube,
-                                   level_heights, prefilter_ggx, read_prefiltered_exr, row_solid_angles,
-                                   sample_chain, write_cube_exr, write_prefiltered_exr)
+from probeinterp.core.panorama import HALF_MAX, PanoramaError, pixel_directions, write_exr
+from probeinterp.engine.prefilter import (
+    CUBE_FACE_LAYOUT,
+    box_pyramid,
+    cube_face_directions,
+    latlong_to_cube,
+    level_heights,
+    prefilter_ggx,
+    read_prefiltered_exr,
+    row_solid_angles,
+    sample_chain,
+    write_cube_exr,
+    write_prefiltered_exr,
+)
 
 ROUGHNESS = (0.0, 0.25, 0.5, 0.75, 1.0)
 AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=float)

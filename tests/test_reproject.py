@@ -2,13 +2,14 @@
 import numpy as np
 import pytest
 import torch
-
 from conftest import base_scene_spec
-from probeinterp.capture import PanoramaRenderer, capture
-from probeinterp.models import build_model
-from probeinterp.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
-from probeinterp.reproject import ProbeGeometry, Reprojection, feature_channels, features, warp
-from probeinterp.triangulation import Triangulation
+
+from probeinterp.capture.render import PanoramaRenderer, capture
+from probeinterp.core.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
+from probeinterp.evaluation.timing import timing_twin
+from probeinterp.methods.registry import build_model
+from probeinterp.methods.reproject import ProbeGeometry, Reprojection, feature_channels, features, warp
+from probeinterp.scene.triangulation import Triangulation
 
 H = 64
 
@@ -127,7 +128,7 @@ def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes
     prepared = method.prepare(query)
     assert method.run(prepared).shape == (H, 2 * H, 3)
     assert method.to_image(method.run(prepared), 0.0).dtype == np.uint8
-    bigger = method.resized(2 * H)
+    bigger = timing_twin(method, 2 * H)
     assert bigger.map_height == 2 * H and bigger.run(bigger.prepare(query)).shape == (2 * H, 4 * H, 3)
     unit = features(method.warp(prepared), 0.0, "ldr")
     assert unit.shape == (feature_channels(3), H, 2 * H) and unit.min() >= 0 and unit.max() <= 1

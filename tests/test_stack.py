@@ -4,9 +4,12 @@ import json
 import numpy as np
 import pytest
 
-from probeinterp.dataset import Normalisation, TrainingSet
-from probeinterp.stack import PlaneStack, plane_heights, split_planes, stack_table
-from probeinterp.train import train
+from probeinterp.evaluation.tables import stack_table
+from probeinterp.learning.dataset import TrainingSet
+from probeinterp.learning.planes import plane_heights, split_planes
+from probeinterp.learning.training import train
+from probeinterp.methods.stack import PlaneStack
+from probeinterp.scene.normalisation import Normalisation
 
 
 def test_a_volume_dataset_has_three_inputs_and_four_probes_a_sample(volume_dataset):
@@ -82,7 +85,7 @@ def test_the_stack_blends_the_two_levels_around_the_height(y, linear, nearest):
     for blend, expected in (("linear", linear), ("nearest", nearest)):
         stack = PlaneStack(planes, heights, blend)
         assert stack.name == f"cnn1_stack_{blend}"
-        assert sum(w for _, w in stack.prepare(position)) == pytest.approx(1)
+        assert sum(w for _, w in stack.weights(position)) == pytest.approx(1)
         np.testing.assert_allclose(stack.predict(position), expected, rtol=1e-6)
 
 

@@ -2,10 +2,14 @@ import numpy as np
 import pytest
 import torch
 
-from probeinterp.dataset import Normalisation, TrainingSet, decode, encode
-from probeinterp.models import build_model, parameter_count
-from probeinterp.panorama import to_ldr
-from probeinterp.train import TrainingError, train
+from probeinterp.core.encoding import decode, encode
+from probeinterp.core.panorama import to_ldr
+from probeinterp.evaluation.timing import timing_twin
+from probeinterp.learning.dataset import TrainingSet
+from probeinterp.learning.training import TrainingError, train
+from probeinterp.methods.networks import parameter_count
+from probeinterp.methods.registry import build_model
+from probeinterp.scene.normalisation import Normalisation
 
 H = 32
 
@@ -58,7 +62,7 @@ def test_loss_falls(dataset, tmp_path, model):
 
 
 def test_killed_training_resumes_from_its_checkpoint(dataset, tmp_path, monkeypatch):
-    import probeinterp.train as training
+    import probeinterp.learning.training as training
 
     kwargs = dict(width=8, fc_out=64, batch_size=5, lr=1e-3, threads=1, checkpoint_every=2, progress=False)
     full = train("cnn1", dataset, tmp_path / "full.pt", epochs=6, history_path=tmp_path / "full.csv", **kwargs)
@@ -126,8 +130,7 @@ def test_normalisation_keeps_precision(extent, offset):
 
 
 def test_box_downsample_averages_blocks():
-    from probeinterp.dataset import box_downsample
-
+    from probeinterp.learning.dataset import box_downsample
     maps = np.arange(2 * 3 * 4 * 8, dtype=np.float32).reshape(2, 3, 4, 8)
     small = box_downsample(maps, 2)
     assert small.shape == (2, 3, 2, 4)
@@ -138,16 +141,14 @@ def test_box_downsample_averages_blocks():
 
 
 def test_a_smaller_map_variant_trains(dataset, tmp_path):
-    from probeinterp.methods import CNNMethod
-
+    from probeinterp.methods.cnn import CNNMethod
     train("cnn1", dataset, tmp_path / "v.pt", width=8, fc_out=32, batch_size=5, epochs=2, lr=1e-3, height=32,
           progress=False)
     assert CNNMethod.load(tmp_path / "v.pt").predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
 
 
 def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitude_roll():
-    from probeinterp.models import LongitudeWrap, _conv3x3
-
+    from probeinterp.methods.networks import LongitudeWrap, _conv3x3
     torch.manual_seed(0)
     x = torch.rand(2, 3, 32, 64)
     wrapped = LongitudeWrap()(x)
@@ -171,10 +172,9 @@ def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitud
 
 
 def test_circular_padding_survives_batch_norm_folding_and_a_round_trip_through_a_model_file(dataset, tmp_path):
-    from probeinterp.methods import CNNMethod
-    from probeinterp.speed import optimise_for_inference
-    from probeinterp.train import train
-
+    from probeinterp.learning.training import train
+    from probeinterp.methods.cnn import CNNMethod
+    from probeinterp.methods.inference import optimise_for_inference
     train("cnn1", dataset, tmp_path / "cnn1.pt", width=8, fc_out=64, batch_size=5, epochs=2, lr=1e-3,
           padding="circular", progress=False)
     method = CNNMethod.load(tmp_path / "cnn1.pt")
@@ -188,8 +188,7 @@ def test_circular_padding_survives_batch_norm_folding_and_a_round_trip_through_a
 
 def _add_probe_geometry(probes_dir):
     """Give the fixture's probe panoramas a geometry: each sees a sphere of radius 5 m around itself."""
-    from probeinterp.panorama import pixel_directions, read_exr, write_exr
-
+    from probeinterp.core.panorama import pixel_directions, read_exr, write_exr
     for path in sorted(probes_dir.glob("*.exr")):
         rgb, position = read_exr(path)
         directions = pixel_directions(*rgb.shape[:2])
@@ -197,12 +196,11 @@ def _add_probe_geometry(probes_dir):
 
 
 def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, tmp_path):
-    from probeinterp.dataset import pack_reprojected
-    from probeinterp.methods import CNNMethod
-    from probeinterp.reproject import feature_channels
-    from probeinterp.train import TrainingError
-    from probeinterp.triangulation import Triangulation
-
+    from probeinterp.learning.dataset import pack_reprojected
+    from probeinterp.learning.training import TrainingError
+    from probeinterp.methods.cnn import CNNMethod
+    from probeinterp.methods.reproject import feature_channels
+    from probeinterp.scene.triangulation import Triangulation
     _add_probe_geometry(tmp_path / "probes")
     with np.load(dataset) as data:
         triangulation = Triangulation(data["probe_ids"].tolist(), data["probe_positions"], data["probe_simplices"])
@@ -214,7 +212,8 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     assert history[-1, 1] < 0.8 * history[0, 1]
     method = CNNMethod.load(tmp_path / "cnn3.pt")
     assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
-    assert method.resized(64).run(method.resized(64).prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+    twin = timing_twin(method, 64)
+    assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
     with np.load(tmp_path / "warps.npz") as packed:
         np.savez(tmp_path / "short.npz", **{k: packed[k][:-1] if k in ("features", "names") else packed[k]
                                             for k in packed.files})

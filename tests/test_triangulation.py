@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from probeinterp.triangulation import EPSILON, Triangulation, TriangulationError, idw_weights
+from probeinterp.scene.triangulation import EPSILON, Triangulation, TriangulationError, idw_weights
 
 SQUARE = {"P00": np.array([0.0, 0.0]), "P01": np.array([1.0, 0.0]), "P02": np.array([0.0, 1.0]),
           "P03": np.array([1.0, 1.0]), "P04": np.array([0.5, 0.4])}
@@ -178,8 +178,7 @@ near_edge = st.tuples(st.integers(0, 3), st.floats(0, 1), st.sampled_from([0.0, 
 @given(st.lists(st.tuples(st.floats(-2, 7), st.floats(-2, 6)), max_size=30), st.lists(near_edge, max_size=30))
 def test_contains_agrees_with_locate(queries, edge_queries):
     """Inside the hull locate finds a triangle around the query (distance 0); outside it the nearest."""
-    from probeinterp.triangulation import closest_barycentric
-
+    from probeinterp.scene.triangulation import closest_barycentric
     tri = Triangulation.build(QUAD)
     on_edges = []
     for edge, t, offset in edge_queries:
@@ -202,8 +201,8 @@ def test_contains_far_from_the_origin():
 def test_coverage_counts_what_lies_outside_the_hull(make_scene, caplog):
     """Probes at three corners of the 10 m square ROI: the hull is the triangle x + z <= 10."""
     from conftest import base_scene_spec
-    from probeinterp.triangulation import COVERAGE_SETS, coverage, log_coverage
 
+    from probeinterp.scene.triangulation import COVERAGE_SETS, coverage, log_coverage
     spec = base_scene_spec()
     spec["probes"]["positions"] = [[0, 0], [10, 0], [0, 10]]
     scene = make_scene(spec)
@@ -230,9 +229,9 @@ def test_coverage_counts_what_lies_outside_the_hull(make_scene, caplog):
 @pytest.mark.parametrize("config_name", ["config", "mini", "paper"])
 def test_shipped_probes_cover_the_roi_and_everything_evaluated(config_name):
     from conftest import REPO
-    from probeinterp.config import load_config, load_scene
-    from probeinterp.triangulation import coverage
 
+    from probeinterp.scene.config import load_config, load_scene
+    from probeinterp.scene.triangulation import coverage
     config = dict(load_config(REPO / "config" / f"{config_name}.yaml"), scenes_dir=str(REPO / "scenes"))
     for name in ("building", "room", "forest", "corridor", "city"):
         scene = load_scene(name, config)
@@ -245,9 +244,9 @@ def test_a_planar_scene_keeps_its_inputs_and_triangles():
     probes, triangles, grid and held-out positions, CNN1's inputs, and every probe method's simplex and
     weights at A-D and five held-out points."""
     from conftest import REPO
-    from probeinterp.config import load_config, load_scene
-    from probeinterp.dataset import Normalisation
 
+    from probeinterp.scene.config import load_config, load_scene
+    from probeinterp.scene.normalisation import Normalisation
     pin = json.loads((REPO / "tests" / "data" / "pinned_building.json").read_text())
     scene = load_scene("building", dict(load_config(REPO / pin["config"]), scenes_dir=str(REPO / "scenes")))
     tri = Triangulation.build(scene.probes)
@@ -334,8 +333,7 @@ tetrahedron = st.lists(st.tuples(*[st.floats(-10, 10)] * 3), min_size=4, max_siz
 def test_closest_point_of_a_tetrahedron_is_optimal(vertices, query):
     """The convex-projection condition: c is the closest point of a simplex to p if and only if
     (p - c) . (v - c) <= 0 for every vertex v."""
-    from probeinterp.triangulation import closest_barycentric
-
+    from probeinterp.scene.triangulation import closest_barycentric
     vertices, p = np.array(vertices), np.array(query)
     size = np.ptp(vertices, axis=0).max()
     if size < 1e-3 or abs(np.linalg.det(vertices[1:] - vertices[0])) < 1e-3 * size**3:
@@ -350,8 +348,7 @@ def test_closest_point_of_a_tetrahedron_is_optimal(vertices, query):
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(st.floats(-1, 3), st.floats(-0.5, 1.5), st.floats(-1, 3)), max_size=20))
 def test_contains_agrees_with_locate_in_a_volume(queries):
-    from probeinterp.triangulation import closest_barycentric
-
+    from probeinterp.scene.triangulation import closest_barycentric
     tri = Triangulation.build(LATTICE)
     corners = [np.array(v) + offset for v in ([0, 0, 0], [2, 1, 2], [1, 0.5, 0]) for offset in (0, 1e-13, -1e-13, 1e-10)]
     x = np.array([*queries, *corners]).reshape(-1, 3)
@@ -363,8 +360,8 @@ def test_contains_agrees_with_locate_in_a_volume(queries):
 def test_coverage_of_a_volume_counts_the_heights_the_probes_miss(make_scene, caplog):
     """Probes up to 3.5 m in a 0.5-4.5 m volume: the top quarter of its height lies outside their hull."""
     from conftest import volume_scene_spec
-    from probeinterp.triangulation import coverage, log_coverage
 
+    from probeinterp.scene.triangulation import coverage, log_coverage
     spec = volume_scene_spec()
     spec["probes"]["grids"][0]["max"] = [10, 3.5, 10]
     spec["points"]["D"] = [8.2, 3.4, 1.9]

@@ -11,13 +11,13 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import bench
-from .config import read_yaml
-from .methods import load_methods
-from .registry import METHODS
-from .panorama import to_ldr, write_exr
-from .prefilter import DEFAULT_SAMPLES, write_engine_maps
-from .triangulation import Triangulation
+from .core.names import METHODS
+from .core.panorama import to_ldr, write_exr
+from .engine.prefilter import DEFAULT_SAMPLES, write_engine_maps
+from .evaluation import bench
+from .methods.loader import load_methods
+from .scene.config import read_yaml
+from .scene.triangulation import Triangulation
 
 
 def scene_exposure(args: argparse.Namespace, scene_dir: Path) -> float:
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     commands = parser.add_subparsers(dest="command", required=True)
     p = commands.add_parser("predict", help="the environment map of one method at one point")
     p.add_argument("scene_dir", help="a scene's results folder (with models/, probes/, triangulation.json)")
-    p.add_argument("--method", choices=METHODS, default="cnn1")
+    p.add_argument("--method", choices=METHODS, default=METHODS[0])
     p.add_argument("--at", nargs=3, type=float, required=True, metavar=("X", "Y", "Z"))
     p.add_argument("--out", required=True, help=".exr (HDR) or .png (LDR with --exposure)")
     p.add_argument("--exposure", type=float, default=None, help="stops for the PNG (default: the scene file's)")

@@ -1,10 +1,10 @@
 from snakemake.utils import min_version
 
-import probeinterp.config as pi_config
-from probeinterp.capture import capture_params
-from probeinterp.registry import CNN_METHODS, METHODS, NOISE_FLOOR
-from probeinterp.metrics import ACCURACY_METRICS
-from probeinterp.stack import plane_heights
+import probeinterp.scene.config as pi_config
+from probeinterp.capture.settings import capture_params
+from probeinterp.core.names import CNN_METHODS, DEPTH_AWARE, FIGURE_METHODS, METHODS, NOISE_FLOOR, STACKED_MODEL
+from probeinterp.evaluation.metrics import ACCURACY_METRICS
+from probeinterp.learning.planes import plane_heights
 
 min_version("9.0")
 
@@ -20,7 +20,6 @@ for _name in STACK_SCENES:
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
-FIGURE_METHODS = ["cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest"]
 PREFILTER_METHODS = config["engine"]["prefilter_methods"]
 COMPRESSED_MODELS = config["compression"]["models"]
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
@@ -77,7 +76,7 @@ def get_grid_shards(wildcards):
 def get_training_inputs(wildcards):
     """A model's training data: the packed dataset, and for CNN3 the warps of its probes."""
     inputs = {"dataset": f"results/{get_scene(wildcards).name}/dataset.npz"}
-    if wildcards.model == "cnn3":
+    if wildcards.model in DEPTH_AWARE:
         inputs["reprojected"] = f"results/{wildcards.scene}/reprojected.npz"
     return inputs
 

@@ -25,7 +25,7 @@ rule train_plane:
         history="results/{scene}/planes/{plane}/{model}_loss.csv",
         summary="results/{scene}/planes/{plane}/{model}_summary.json",
     wildcard_constraints:
-        model="cnn1",
+        model=STACKED_MODEL,
     params:
         settings=get_model_settings,
         training=get_training_options,

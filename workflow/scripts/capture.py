@@ -1,6 +1,6 @@
-from probeinterp.capture import capture
-from probeinterp.config import load_scene
-from probeinterp.logs import logged
+from probeinterp.capture.render import capture
+from probeinterp.core.logs import logged
+from probeinterp.scene.config import load_scene
 
 with logged(snakemake.log[0]):
     # params.capture["positions"] (grid_subsample, heldout) are what load_scene draws this set's positions from

@@ -1,7 +1,7 @@
 import pandas as pd
 
-from probeinterp.logs import logged
-from probeinterp.tables import write_table
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.tables import write_table
 
 with logged(snakemake.log[0]):
     frame = pd.concat([pd.read_csv(path) for path in snakemake.input], ignore_index=True)

@@ -1,20 +1,22 @@
 import pandas as pd
 import torch
 
-from probeinterp.compress import compression_variants, evaluate_compression, training_positions
-from probeinterp.config import load_scene
-from probeinterp.logs import logged
-from probeinterp.methods import ProbeBlend
-from probeinterp.render_loop import loop_path
-from probeinterp.tables import write_table
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.logs import logged
+from probeinterp.core.names import IDW
+from probeinterp.evaluation.compression import compression_variants, evaluate_compression
+from probeinterp.evaluation.render_loop import loop_path
+from probeinterp.evaluation.tables import write_table
+from probeinterp.learning.dataset import training_positions
+from probeinterp.methods.probes import ProbeBlend
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)
     speed, files = snakemake.params.speed, snakemake.input
     path = loop_path(scene.positions("points"), speed["loop_frames"])
-    idw = ProbeBlend.from_files("idw", files.probes, Triangulation.from_json(files.triangulation))
+    idw = ProbeBlend.from_files(IDW, files.probes, Triangulation.from_json(files.triangulation))
     calibration = training_positions(files.dataset)
     rows = []
     for model in snakemake.params.models:

@@ -1,12 +1,13 @@
 from pathlib import Path
 
-from probeinterp.config import load_scene
-from probeinterp.evaluate import evaluate_heldout
-from probeinterp.logs import logged
-from probeinterp.methods import RepeatRender, load_methods
-from probeinterp.tables import write_table
-from probeinterp.train import select_device
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.device import select_device
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.evaluate import evaluate_heldout
+from probeinterp.evaluation.tables import write_table
+from probeinterp.methods.loader import load_methods
+from probeinterp.methods.repeat import RepeatRender
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)

@@ -1,10 +1,10 @@
 from pathlib import Path
 
-from probeinterp.config import load_scene
-from probeinterp.evaluate import evaluate_points, metric_table
-from probeinterp.logs import logged
-from probeinterp.tables import write_table
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.evaluate import evaluate_points, metric_table
+from probeinterp.evaluation.tables import write_table
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)

@@ -1,13 +1,13 @@
 import pandas as pd
 import torch
 
-from probeinterp.config import load_scene
-from probeinterp.evaluate import evaluate_variant
-from probeinterp.logs import logged
-from probeinterp.methods import CNNMethod
-from probeinterp.render_loop import loop_path
-from probeinterp.tables import write_table
-from probeinterp.train import select_device
+from probeinterp.core.device import select_device
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.evaluate import evaluate_variant
+from probeinterp.evaluation.render_loop import loop_path
+from probeinterp.evaluation.tables import write_table
+from probeinterp.methods.cnn import CNNMethod
+from probeinterp.scene.config import load_scene
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)

@@ -1,7 +1,7 @@
 import torch
 
-from probeinterp.export import export_checked
-from probeinterp.logs import logged
+from probeinterp.core.logs import logged
+from probeinterp.engine.export import export_checked
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)

@@ -1,7 +1,7 @@
 import pandas as pd
 
-from probeinterp.figures import plot_error_by_height
-from probeinterp.logs import logged
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.figures import plot_error_by_height
 
 with logged(snakemake.log[0]):
     frames = {scene: pd.read_csv(path) for scene, path in zip(snakemake.params.scenes, snakemake.input.points)}

@@ -1,8 +1,8 @@
 from pathlib import Path
 
-from probeinterp.figures import plot_predictions
-from probeinterp.logs import logged
-from probeinterp.panorama import read_exr, to_ldr
+from probeinterp.core.logs import logged
+from probeinterp.core.panorama import read_exr, to_ldr
+from probeinterp.evaluation.figures import plot_predictions
 
 with logged(snakemake.log[0]):
     panels = {}

@@ -1,7 +1,7 @@
 from pathlib import Path
 
-from probeinterp.figures import plot_scenes
-from probeinterp.logs import logged
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.figures import plot_scenes
 
 with logged(snakemake.log[0]):
     names = snakemake.config["scenes"]

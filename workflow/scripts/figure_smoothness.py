@@ -1,7 +1,7 @@
 import numpy as np
 
-from probeinterp.figures import plot_smoothness
-from probeinterp.logs import logged
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.figures import plot_smoothness
 
 with logged(snakemake.log[0]):
     changes = {}

@@ -1,7 +1,7 @@
-from probeinterp.config import load_scene
-from probeinterp.figures import plot_triangulations
-from probeinterp.logs import logged
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.figures import plot_triangulations
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     scenes = [load_scene(name, snakemake.config) for name in snakemake.config["scenes"]]

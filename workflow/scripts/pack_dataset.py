@@ -1,7 +1,7 @@
-from probeinterp.config import load_scene
-from probeinterp.dataset import pack
-from probeinterp.logs import logged
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.logs import logged
+from probeinterp.learning.dataset import pack
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     summary = pack(

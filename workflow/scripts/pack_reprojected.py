@@ -1,8 +1,8 @@
 import torch
 
-from probeinterp.dataset import pack_reprojected
-from probeinterp.logs import logged
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.logs import logged
+from probeinterp.learning.dataset import pack_reprojected
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)

@@ -1,7 +1,7 @@
 import logging
 
-from probeinterp.logs import logged
-from probeinterp.stack import split_planes
+from probeinterp.core.logs import logged
+from probeinterp.learning.planes import split_planes
 
 with logged(snakemake.log[0]):
     counts = split_planes(snakemake.input.dataset, [snakemake.params.height], [snakemake.output[0]])

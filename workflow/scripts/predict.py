@@ -2,12 +2,12 @@ from pathlib import Path
 
 import torch
 
-from probeinterp.config import load_scene
-from probeinterp.evaluate import predict_points
-from probeinterp.logs import logged
-from probeinterp.methods import load_methods
-from probeinterp.train import select_device
-from probeinterp.triangulation import Triangulation
+from probeinterp.core.device import select_device
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.evaluate import predict_points
+from probeinterp.methods.loader import load_methods
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)

@@ -1,6 +1,6 @@
-from probeinterp.logs import logged
-from probeinterp.panorama import read_exr
-from probeinterp.prefilter import write_engine_maps
+from probeinterp.core.logs import logged
+from probeinterp.core.panorama import read_exr
+from probeinterp.engine.prefilter import write_engine_maps
 
 with logged(snakemake.log[0]):
     engine = snakemake.params.engine

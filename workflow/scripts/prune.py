@@ -1,6 +1,6 @@
-from probeinterp.compress import pruned_initial
-from probeinterp.logs import logged
-from probeinterp.train import config_options, train
+from probeinterp.core.logs import logged
+from probeinterp.learning.pruning import pruned_initial
+from probeinterp.learning.training import config_options, train
 
 with logged(snakemake.log[0]):
     pruning = snakemake.params.pruning

@@ -3,16 +3,17 @@ import pandas as pd
 import torch
 from PIL import Image
 
-from probeinterp.capture import PanoramaRenderer
-from probeinterp.config import load_scene
-from probeinterp.logs import logged
-from probeinterp.methods import load_methods
-from probeinterp.registry import CNN_METHODS, DEPTH_AWARE
-from probeinterp.render_loop import RealtimeProbe, loop_path, measure
-from probeinterp.speed import timing_rows
-from probeinterp.tables import write_table
-from probeinterp.train import select_device
-from probeinterp.triangulation import Triangulation
+from probeinterp.capture.render import PanoramaRenderer
+from probeinterp.core.device import select_device
+from probeinterp.core.logs import logged
+from probeinterp.core.names import CNN_METHODS, DEPTH_AWARE
+from probeinterp.evaluation.render_loop import loop_path, measure
+from probeinterp.evaluation.tables import write_table
+from probeinterp.evaluation.timing import timing_rows
+from probeinterp.methods.loader import load_methods
+from probeinterp.methods.realtime import RealtimeProbe
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)
@@ -26,9 +27,8 @@ with logged(snakemake.log[0]):
     points = scene.positions("points")
     path = loop_path(points, speed["loop_frames"])
 
-    timed = {**plain, **{f"{name}@fast": method for name, method in fast.items()}}
     full_size_skip = () if speed["full_size_depth_methods"] else DEPTH_AWARE
-    timing = timing_rows(scene.name, timed, path, scene.exposure, speed["repeats"], speed["full_size_height"],
+    timing = timing_rows(scene.name, [*plain.values(), *fast.values()], path, scene.exposure, speed["repeats"], speed["full_size_height"],
                          speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"))
     write_table(pd.DataFrame(timing), snakemake.output.timing, index=["method", "variant"], columns="map_size",
                 values="total_ms")

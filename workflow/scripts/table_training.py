@@ -1,5 +1,5 @@
-from probeinterp.logs import logged
-from probeinterp.tables import loss_table, read_summaries, training_time_table, write_table
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.tables import loss_table, read_summaries, training_time_table, write_table
 
 with logged(snakemake.log[0]):
     summaries = read_summaries(snakemake.input.summaries)

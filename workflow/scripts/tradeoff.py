@@ -1,8 +1,8 @@
 import pandas as pd
 
-from probeinterp.figures import plot_tradeoff
-from probeinterp.logs import logged
-from probeinterp.tables import compressed_variants, tradeoff_table, write_table
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.figures import plot_tradeoff
+from probeinterp.evaluation.tables import compressed_variants, tradeoff_table, write_table
 
 with logged(snakemake.log[0]):
     variants = [pd.read_csv(path) for path in snakemake.input.variants]

@@ -1,5 +1,5 @@
-from probeinterp.logs import logged
-from probeinterp.train import config_options, train
+from probeinterp.core.logs import logged
+from probeinterp.learning.training import config_options, train
 
 with logged(snakemake.log[0]):
     train(

@@ -1,10 +1,10 @@
 import pandas as pd
 
-from probeinterp.capture import scene_contacts
-from probeinterp.config import load_scene
-from probeinterp.logs import logged
-from probeinterp.tables import write_table
-from probeinterp.triangulation import Triangulation, coverage, log_coverage
+from probeinterp.capture.render import scene_contacts
+from probeinterp.core.logs import logged
+from probeinterp.evaluation.tables import write_table
+from probeinterp.scene.config import load_scene
+from probeinterp.scene.triangulation import Triangulation, coverage, log_coverage
 
 with logged(snakemake.log[0]):
     scene = load_scene(snakemake.wildcards.scene, snakemake.config)

@@ -1,0 +1,41 @@
+"""The hardware computations run on: which device to use, what it is called in the tables, and whether it
+computes bf16 natively."""
+from __future__ import annotations
+
+import platform
+from pathlib import Path
+
+import torch
+
+
+class DeviceError(RuntimeError):
+    """A device the config asks for that this machine does not have."""
+
+
+def select_device(requested: str) -> torch.device:
+    """training.device: 'cpu', 'cuda', or 'auto' (CUDA where torch finds a GPU, else the CPU)."""
+    if requested == "cuda" and not torch.cuda.is_available():
+        raise DeviceError("training.device is 'cuda' but no CUDA device is available")
+    if requested == "auto":
+        requested = "cuda" if torch.cuda.is_available() else "cpu"
+    return torch.device(requested)
+
+
+def has_bf16_units(device) -> bool:
+    """Whether `device` computes in bf16 natively: a GPU from compute capability 8.0 (Ampere) on, a CPU with
+    AVX-512 BF16 or AMX. Elsewhere bf16 is emulated: on an AVX2-only CPU a bf16 training step of CNN1 is
+    8x slower than fp32 (`python -m probeinterp.evaluation.bench`), so bf16 is only ever chosen where this holds."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return torch.cuda.get_device_capability(device) >= (8, 0)
+    return bool(torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported())
+
+
+def device_name(device) -> str:
+    """The hardware a timing ran on, for the tables: the GPU's name, or the CPU's model."""
+    device = torch.device(device)
+    if device.type == "cuda":
+        return f"cuda: {torch.cuda.get_device_name(device)}"
+    model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                  if line.startswith("model name")), None) if Path("/proc/cpuinfo").is_file() else None
+    return f"cpu: {model or platform.processor() or platform.machine()}"

@@ -1,0 +1,11 @@
+"""Accuracy against the path-traced truth, timing, the render loops, and the tables and figures built from them."""
+import lazy_loader
+
+__getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
+    "metrics": ["ACCURACY_METRICS", "Lpips"],
+    "evaluate": ["evaluate_points", "evaluate_heldout", "heldout_scores"],
+    "timing": ["time_method", "timing_rows", "timing_twin"],
+    "render_loop": ["measure"],
+    "compression": ["evaluate_compression"],
+    "tables": ["write_table"],
+})

@@ -1,0 +1,140 @@
+"""Benchmarks that print numbers: training throughput of the CNNs under the options that might help, and
+inference of a trained model in torch and ONNX Runtime.
+
+Run: `python -m probeinterp.evaluation.bench --height 64 --width 32 --batch 8 16 32 --threads 1 2` (ratios
+within one run are what to compare on a shared machine; absolute times vary).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import torch
+from torch import nn
+
+from ..core.device import device_name, has_bf16_units
+from ..core.names import MODELS
+from ..methods.networks import parameter_count
+from ..methods.registry import build_model, model_entry
+
+
+def train_throughput(model_name: str, height: int, width: int, fc_out: int, batch: int, *, channels_last: bool,
+                     bf16: bool, compile_model: bool, steps: int) -> float:
+    """Training samples per second (forward, MSE, backward, Adam step), after two warm-up steps."""
+    torch.manual_seed(0)
+    inputs_of = model_entry(model_name).inputs
+    in_features = inputs_of.in_features(2)  # a planar scene's
+    model = build_model(model_name, height, width, fc_out, in_features)
+    if channels_last:
+        model = model.to(memory_format=torch.channels_last)
+    step_model = torch.compile(model) if compile_model else model
+    optimiser = torch.optim.Adam(model.parameters(), lr=5e-4)
+    inputs = inputs_of.random(batch, height, in_features)
+    target = torch.rand(batch, 3, height, 2 * height)
+    loss_fn = nn.MSELoss()
+
+    def step():
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = loss_fn(step_model(*inputs).float(), target)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+
+    for _ in range(2):
+        step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    return steps * batch / (time.perf_counter() - start)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--height", type=int, default=64)
+    parser.add_argument("--width", type=int, default=32, help="convolution channels")
+    parser.add_argument("--fc-out", type=int, default=384)
+    parser.add_argument("--batch", type=int, nargs="+", default=[16], help="one or more batch sizes")
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--threads", type=int, nargs="+", default=[torch.get_num_threads()],
+                        help="one or more thread counts")
+    parser.add_argument("--models", nargs="+", default=list(MODELS[:2]), choices=MODELS)
+    parser.add_argument("--compile", action="store_true", help="also time torch.compile (slow to start)")
+    args = parser.parse_args(argv)
+    # bf16 is timed everywhere, so that its cost without bf16 units (emulated) is visible too
+    variants = [("eager", {}), ("channels_last", {"channels_last": True}), ("bf16", {"bf16": True}),
+                ("channels_last+bf16", {"channels_last": True, "bf16": True})]
+    if args.compile:
+        variants.append(("compile", {"compile_model": True}))
+    print(f"map {2 * args.height}x{args.height}, width {args.width}; {device_name('cpu')}, "
+          f"bf16 units: {has_bf16_units('cpu')}")
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for batch in args.batch:
+            print(f"batch {batch}, {threads} threads")
+            for model_name in args.models:
+                params = parameter_count(build_model(model_name, args.height, args.width, args.fc_out))
+                base = None
+                for label, options in variants:
+                    options = {"channels_last": False, "bf16": False, "compile_model": False, **options}
+                    rate = train_throughput(model_name, args.height, args.width, args.fc_out, batch,
+                                            steps=args.steps, **options)
+                    base = base or rate
+                    print(f"  {model_name} ({params:,} params) {label:>20}: {rate:8.1f} samples/s  x{rate / base:.2f}")
+
+
+if __name__ == "__main__":
+    main()
+
+
+def inference_times(model_path: str, height: int, repeats: int) -> dict[str, float]:
+    """ms per CNN forward pass at `height` for a trained model's architecture: torch fp32 eager, torch
+    optimised (batch norm folded, channels_last, bf16 if the trained model passes its check) and ONNX
+    Runtime fp32 (the model exported with torch.onnx)."""
+    import tempfile
+
+    import numpy as np
+    import onnxruntime
+
+    from ..methods.cnn import CNNMethod
+    from .timing import timing_twin
+
+    def per_call(run) -> float:
+        for _ in range(3):
+            run()
+        start = time.perf_counter()
+        for _ in range(repeats):
+            run()
+        return (time.perf_counter() - start) / repeats * 1e3
+
+    plain = timing_twin(CNNMethod.load(model_path), height)
+    fast = timing_twin(CNNMethod.load(model_path, fast=True), height)
+    inputs, fast_inputs = plain.prepare(np.zeros(3)), fast.prepare(np.zeros(3))
+    times = {}
+    with torch.inference_mode():
+        times["torch fp32 eager"] = per_call(lambda: plain.model(*inputs))
+        times[f"torch optimised ({str(fast.dtype).removeprefix('torch.')})"] = per_call(lambda: fast.model(*fast_inputs))
+    with tempfile.TemporaryDirectory() as folder:
+        path = f"{folder}/model.onnx"
+        names = [f"input{k}" for k in range(len(inputs))]
+        torch.onnx.export(plain.model, inputs, path, input_names=names, dynamo=False)
+        options = onnxruntime.SessionOptions()
+        options.intra_op_num_threads = torch.get_num_threads()
+        session = onnxruntime.InferenceSession(path, options, providers=["CPUExecutionProvider"])
+        feed = {name: x.numpy() for name, x in zip(names, inputs)}
+        times["onnxruntime fp32"] = per_call(lambda: session.run(None, feed))
+    return times
+
+
+def inference_main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="CNN inference: torch eager vs optimised vs ONNX Runtime")
+    parser.add_argument("models", nargs="+", help="trained model files (results/<scene>/models/<cnn>.pt)")
+    parser.add_argument("--height", type=int, default=256)
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    for path in args.models:
+        times = inference_times(path, args.height, args.repeats)
+        base = times["torch fp32 eager"]
+        print(f"{path} at {2 * args.height}x{args.height}, {args.threads} threads: " +
+              ", ".join(f"{name} {ms:.1f} ms (x{base / ms:.2f})" for name, ms in times.items()))

@@ -1,0 +1,136 @@
+"""Prediction timing (paper section 4.2): every method measured the same way, input preparation to LDR image,
+at its trained map size and, through a timing twin, at the engine's size."""
+from __future__ import annotations
+
+import tempfile
+import time
+from functools import singledispatch
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..core.device import device_name
+from ..core.names import TIMING_ONLY
+from ..engine.export import export_onnx
+from ..engine.quantize import quantize_int8
+from ..methods.cnn import CNNMethod
+from ..methods.onnx import OnnxRuntimeMethod
+from ..methods.probes import ProbeBlend
+from ..methods.reproject import ProbeGeometry, Reprojection
+
+MIN_TIMED_REPEATS = 10  # a time cap never leaves fewer repeats than this
+
+
+def _wait_for(method) -> None:
+    """Until a CUDA method's queued kernels are done: its run() returns before the GPU has finished, so
+    the prediction's time would otherwise end up in the LDR conversion's (which copies to the host)."""
+    device = getattr(method, "device", None)
+    if device is not None and torch.device(device).type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
+                max_seconds: float | None = None) -> dict:
+    """Mean time (ms) over `repeats` consecutive predictions along `positions` (fewer where they pass
+    `max_seconds`, but at least MIN_TIMED_REPEATS: a slow method's mean is as precise with fewer): the total
+    (input preparation, prediction, conversion to an LDR image), the prediction alone, and the repeats run."""
+    positions = np.asarray(positions, dtype=np.float64)
+    for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
+        method.to_image(method.run(method.prepare(position)), exposure)
+    total = predict = 0.0
+    count = 0
+    while count < repeats and not (max_seconds and total > max_seconds and count >= MIN_TIMED_REPEATS):
+        t0 = time.perf_counter()
+        prepared = method.prepare(positions[count % len(positions)])
+        t1 = time.perf_counter()
+        output = method.run(prepared)
+        _wait_for(method)
+        t2 = time.perf_counter()
+        method.to_image(output, exposure)
+        t3 = time.perf_counter()
+        total += t3 - t0
+        predict += t2 - t1
+        count += 1
+    return {"total_ms": 1e3 * total / count, "predict_ms": 1e3 * predict / count, "repeats": count}
+
+
+@singledispatch
+def timing_twin(method, height: int, seed: int = 0):
+    """The same method at another map size, for timing only: time does not depend on weight or pixel
+    values, so twins have random ones (their `inputs_label` says so) and are never scored."""
+    raise TypeError(f"{type(method).__name__} has no timing twin at another map size")
+
+
+@timing_twin.register
+def _(method: ProbeBlend, height: int, seed: int = 0) -> ProbeBlend:
+    """The same blend over random probe maps."""
+    rng = np.random.default_rng(seed)
+    maps = rng.uniform(0, 2, (len(method.probe_maps), height, 2 * height, 3)).astype(np.float32)
+    return ProbeBlend(method.name, maps, method.triangulation, f"synthetic probes ({TIMING_ONLY})")
+
+
+@timing_twin.register
+def _(method: Reprojection, height: int, seed: int = 0) -> Reprojection:
+    """The same scene's probes, each probe's geometry upsampled (nearest pixel: depth, normals and sky as
+    captured, in larger blocks), with random radiance. The warp's cost follows the geometry (triangles kept,
+    pixels they cover), not the radiance."""
+    g = method.geometry
+    factor = height / g.height
+    rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
+    cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
+    depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
+    normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
+    maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
+    return Reprojection(ProbeGeometry(maps, depths, normals, g.positions.numpy()), method.triangulation,
+                        f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})")
+
+
+@timing_twin.register
+def _(method: CNNMethod, height: int, seed: int = 0) -> CNNMethod:
+    """The same architecture with untrained weights and random probe maps (a depth-aware model: its
+    reprojection's twin geometry); an optimised model's twin keeps its bf16 decision."""
+    torch.manual_seed(seed)
+    maps = torch.randint(0, 256, (len(method.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
+    geometry = timing_twin(method.reprojection, height, seed).geometry.arrays() if method.reprojection else None
+    saved = dict(method.saved, state_dict=None, settings=dict(method.settings, height=height), probe_maps=maps,
+                 geometry=geometry)
+    return CNNMethod(saved, str(method.device), method.fast, bf16=method.dtype == torch.bfloat16)
+
+
+@timing_twin.register
+def _(method: OnnxRuntimeMethod, height: int, seed: int = 0) -> OnnxRuntimeMethod:
+    """The untrained twin of its torch model, exported (int8: quantised, calibrated at a few of the
+    method's `calibration` positions: ranges do not change the time)."""
+    twin = timing_twin(method.base, height, seed)
+    folder = tempfile.TemporaryDirectory()
+    path = Path(folder.name) / "twin.onnx"
+    export_onnx(twin, path)
+    if method.precision == "int8":
+        few = method.calibration[:: max(1, len(method.calibration) // 16)]
+        quantize_int8(twin, path, path.with_name("twin_int8.onnx"), few)
+        path = path.with_name("twin_int8.onnx")
+    onnx_twin = OnnxRuntimeMethod(twin, path, method.precision, method.calibration)
+    onnx_twin.folder = folder  # the files live as long as the twin is timed
+    return onnx_twin
+
+
+def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure: float, repeats: int,
+                full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = (),
+                max_seconds: float | None = None) -> list[dict]:
+    """Timing rows of every method at its trained map size and, with twins, at `full_height` (except the
+    methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method).
+    A method may come in several variants (plain and optimised): each has its own rows."""
+    rows = []
+    for method in methods:
+        timings = [(method, repeats)]
+        if full_height != method.map_height and method.name not in full_size_skip:
+            timings.append((timing_twin(method, full_height), full_repeats))
+        for timed, count in timings:
+            height = timed.map_height
+            rows.append({"scene": scene_name, "method": timed.name, "variant": timed.variant,
+                         "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
+                         "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
+                         "threads": torch.get_num_threads(),
+                         "weights": timed.inputs_label})
+    return rows

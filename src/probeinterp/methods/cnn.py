@@ -1,0 +1,101 @@
+"""The trained CNNs as methods: a model file in, the network's map decoded to linear HDR radiance out."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..core.encoding import decode, to_unit
+from ..core.names import TIMING_ONLY
+from ..core.panorama import to_ldr
+from ..scene.normalisation import Normalisation
+from ..scene.triangulation import Triangulation
+from .inference import optimise_for_inference
+from .registry import build_model, model_entry
+from .reproject import ProbeGeometry, Reprojection
+
+
+class CNNMethod:
+    """A trained CNN1, CNN2 or CNN3, loaded from its .pt file with everything needed to predict (CNN3's
+    file keeps the probes' geometry, and its inputs are the reprojection's features)."""
+
+    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False, bf16: bool | None = None):
+        """`saved`: the contents of a model file. `fast`: the inference-optimised network (batch norm
+        folded, channels_last, bf16 where its maps agree with fp32, or as `bf16` forces; see inference.py)."""
+        self.saved, self.fast = saved, fast
+        settings = saved["settings"]
+        self.name = settings["model"]
+        self.inputs = model_entry(self.name).inputs
+        self.settings = settings
+        self.device = torch.device(device)
+        self.model = build_model(self.name, settings["height"], settings["width"], settings["fc_out"],
+                                 settings["in_features"], settings.get("padding", "zeros")).to(self.device)
+        if saved["state_dict"] is not None:
+            self.model.load_state_dict(saved["state_dict"])
+        self.model.eval()
+        self.dtype = torch.float32
+        self.encoding, self.exposure = settings["encoding"], float(saved["exposure"])
+        self.normalisation = Normalisation.from_dict(saved["normalisation"])
+        self.triangulation = Triangulation.from_dict(saved["triangulation"])
+        self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
+        self.reprojection = (Reprojection(ProbeGeometry(**saved["geometry"]), self.triangulation)
+                             if self.inputs.depth_aware else None)
+        if fast:
+            check = (self.prepare(self.check_positions()), self.to_images)
+            self.model, self.dtype = optimise_for_inference(self.model, check, bf16)
+
+    @property
+    def map_height(self) -> int:
+        return self.settings["height"]
+
+    @property
+    def variant(self) -> str:
+        return f"optimised ({str(self.dtype).removeprefix('torch.')})" if self.fast else "fp32"
+
+    @property
+    def inputs_label(self) -> str:
+        return "trained" if self.saved["state_dict"] is not None else f"untrained twin ({TIMING_ONLY})"
+
+    @classmethod
+    def load(cls, model_path: str | Path, device: str = "cpu", fast: bool = False) -> "CNNMethod":
+        # read on the CPU (probe maps and geometry are used as numpy arrays); __init__ moves the network
+        return cls(torch.load(model_path, map_location="cpu", weights_only=False), device, fast)
+
+    def check_positions(self) -> np.ndarray:
+        """Where reduced precision is checked: every probe (one-hot IDW weights) and every simplex's
+        centroid (all its probes blended), a spread of real inputs over the whole probe hull."""
+        coords = self.triangulation.positions
+        return self.triangulation.world(np.concatenate([coords, coords[self.triangulation.simplices].mean(axis=1)]))
+
+    def prepare(self, positions) -> tuple[torch.Tensor, ...]:
+        """The network's input tensors for a position (3,) or a batch of positions (n, 3)."""
+        return self.inputs.at(self, np.atleast_2d(np.asarray(positions, dtype=np.float64)))
+
+    @torch.inference_mode()
+    def run(self, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        return self.model(*inputs)
+
+    def to_images(self, output: torch.Tensor) -> np.ndarray:
+        """Every map of a network output (n, 3, h, w) as an LDR image (n, h, w, 3). For LDR training the
+        output is already sRGB-encoded, so only clamping and rounding remain."""
+        if self.encoding == "ldr":
+            return (output.float().clamp(0, 1) * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()
+        return np.stack([to_ldr(decode(unit, self.exposure, self.encoding), self.exposure)
+                         for unit in output.float().cpu().numpy()])
+
+    def to_image(self, output: torch.Tensor, exposure: float) -> np.ndarray:
+        """The first map of a network output as an LDR image exposed by 2^exposure (at the model's own
+        exposure, the one its LDR training encoding has, that is to_images)."""
+        if exposure == self.exposure:
+            return self.to_images(output[:1])[0]
+        return to_ldr(self.to_radiance(output), exposure)
+
+    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
+        """The first map of a network output as linear HDR radiance (h, w, 3)."""
+        return decode(output[0].float().cpu().numpy(), self.exposure, self.encoding)
+
+    def predict(self, position) -> np.ndarray:
+        return self.to_radiance(self.run(self.prepare(position)))
+
+
