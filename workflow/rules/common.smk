@@ -141,7 +141,8 @@ def get_planes(wildcards) -> dict[str, float]:
 
 
 def get_plane_models(wildcards):
-    return expand("results/{scene}/planes/{plane}/cnn1.pt", scene=wildcards.scene, plane=get_planes(wildcards))
+    return expand("results/{scene}/planes/{plane}/{model}.pt", scene=wildcards.scene, plane=get_planes(wildcards),
+                  model=STACKED_MODEL)
 
 
 def get_table_inputs(wildcards):

@@ -47,7 +47,7 @@ rule evaluate_stack:
     IDW over its tetrahedra, on the same points."""
     input:
         planes=get_plane_models,
-        model="results/{scene}/models/cnn1.pt",
+        model=f"results/{{scene}}/models/{STACKED_MODEL}.pt",
         probes="results/{scene}/probes",
         triangulation="results/{scene}/triangulation.json",
         heldout="results/{scene}/heldout",
