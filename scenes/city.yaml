@@ -21,7 +21,7 @@ geometry:
       clearance: 0
 lighting:
   sky: {type: sunsky, sun_direction: [0.6, 0.5, 0.62], turbidity: 3}
-render: {evaluation_spp_scale: 4}  # keeps the evaluation noise floor under 10 % of the best method's MSE (12 % at 2)
+render: {evaluation_spp_scale: 4}  # keeps the evaluation noise floor under 10 % of the best method's MSE (evaluation warns above)
 roi:
   height: 1.8
   polygons:

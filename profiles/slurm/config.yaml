@@ -28,7 +28,7 @@ set-resources:
   triangulate:          {mem_mb: 4000, runtime: 30}
   pack_dataset:         {mem_mb: 16000, runtime: 60}   # the whole grid in float32 (city: 1306 maps)
   pack_reprojected:     {mem_mb: 16000, runtime: 480}  # every sample's warp, 0.1-6 s each at 512 x 256
-  train:                {mem_mb: 16000, runtime: 2880, gpu: 1}   # 20-55 h a model on the paper's GPU
+  train:                {mem_mb: 16000, runtime: 2880, gpu: 1}   # the paper's scale trains for days a model
   train_variant:        {mem_mb: 16000, runtime: 2880, gpu: 1}
   prune:                {mem_mb: 16000, runtime: 720, gpu: 1}
   table_training:       {mem_mb: 2000, runtime: 15}

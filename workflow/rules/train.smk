@@ -12,7 +12,7 @@ rule train:
         settings=get_model_settings,
         training=get_training_options,
         snapshot_epoch=get_snapshot_epoch,
-    threads: 1  # two 1-thread trainings at once: 1.5x the samples/s of one 2-thread training on 2 cores
+    threads: 1  # two 1-thread trainings at once outrun one 2-thread training on 2 cores (python -m probeinterp.evaluation.bench --threads 1 2)
     resources:
         mem_mb=4000,
     priority: training_priority

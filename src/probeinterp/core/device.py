@@ -23,8 +23,8 @@ def select_device(requested: str) -> torch.device:
 
 def has_bf16_units(device) -> bool:
     """Whether `device` computes in bf16 natively: a GPU from compute capability 8.0 (Ampere) on, a CPU with
-    AVX-512 BF16 or AMX. Elsewhere bf16 is emulated: on an AVX2-only CPU a bf16 training step of CNN1 is
-    8x slower than fp32 (`python -m probeinterp.evaluation.bench`), so bf16 is only ever chosen where this holds."""
+    AVX-512 BF16 or AMX. Elsewhere bf16 is emulated, several times slower than fp32 (`python -m
+    probeinterp.evaluation.bench` times both), so bf16 is only ever chosen where this holds."""
     device = torch.device(device)
     if device.type == "cuda":
         return torch.cuda.get_device_capability(device) >= (8, 0)

@@ -33,7 +33,7 @@ class TrainingError(RuntimeError):
 
 def uses_autocast(dev: torch.device, mixed_precision: bool) -> bool:
     """Whether training runs its forward pass under bf16 autocast on `dev` (training.mixed_precision), and
-    on CUDA the precision of what stays fp32. Hardware without bf16 units (speed.has_bf16_units: a GPU
+    on CUDA the precision of what stays fp32. Hardware without bf16 units (core.device.has_bf16_units: a GPU
     before compute capability 8.0, a CPU without AVX-512 BF16 or AMX) emulates it, slower than fp32, so it
     trains in fp32 (the summary's `precision` says which). On CUDA from 8.0 on, convolutions and matmuls
     outside autocast use TF32 (10-bit mantissa, no coarser than the bf16 of the forward pass), and cuDNN
@@ -154,10 +154,10 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     A checkpoint beside `out_path` is written every `checkpoint_every` epochs and picked up by the next
     call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
     `max_loss` (reported scale), stops training with TrainingError. `padding` is how convolutions pad
-    across the longitude seam (models.PADDINGS; the paper's zeros by default). CNN3 also reads the warp
+    across the longitude seam (methods.networks.PADDINGS; the paper's zeros by default). CNN3 also reads the warp
     features packed by dataset.pack_reprojected (`reprojected_path`), and its loss adds `gradient_weight` times
     gradient_loss to the MSE (the reported loss stays the MSE). `mixed_precision` runs the forward
-    pass under bf16 autocast (weights, optimiser and loss stay fp32): about 3x the samples/s on a CPU
+    pass under bf16 autocast (weights, optimiser and loss stay fp32): more samples/s on a CPU
     with bf16 units (python -m probeinterp.evaluation.bench).
 
     `snapshot_epoch` / `snapshot_path`: also write the model file as it was after that epoch (what a pruned

@@ -106,7 +106,7 @@ def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, no
     around the seam), kept where all three points hit a surface and the surface is continuous: their depths
     differ by at most CONTINUOUS_STEPS pixel angles, or each edge is predicted by a tangent plane, one end's
     depth within TANGENT_TOLERANCE of where the other end's plane (its point and normal) meets its ray.
-    (Constants chosen on 12 held-out points of each default scene, 128 x 64: see README.)"""
+    (Constants chosen on held-out points of each default scene at 128 x 64: docs/methods.md.)"""
     h, w = depth.shape
     index = np.arange(h * w).reshape(h, w)
     right = np.roll(index, -1, axis=1)

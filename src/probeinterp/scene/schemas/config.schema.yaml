@@ -70,7 +70,7 @@ properties:
       encoding: {enum: [ldr, log_hdr], default: ldr}
       device: {enum: [auto, cpu, cuda], default: auto}
       seed: {type: integer, minimum: 0, default: 0}
-      mixed_precision: {type: boolean, default: true, description: bf16 autocast in the forward pass (about 3x faster on CPU)}
+      mixed_precision: {type: boolean, default: true, description: bf16 autocast in the forward pass, where the hardware has bf16 units (fp32 elsewhere)}
       longitude_padding:
         enum: [zeros, circular]
         default: zeros
