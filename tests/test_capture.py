@@ -110,6 +110,10 @@ def test_capture_params_hold_only_what_each_set_depends_on(mini_config):
     assert grid_subsample == {"heldout", "heldout-repeat", "grid-00", "grid-01"}  # held-out points keep off the grid
     assert params("grid-01")["render"] == {"height": 32, "max_depth": 3, "capture_set": "grid", "shard_index": 1,
                                            "shard_count": 2, "spp": 4, "evaluation": False, "seed": 0}
+    # the config the capture loads its scene under: scene_config of the set's kind, no more
+    assert params("points-repeat")["scene"] == {"scenes_dir": "scenes"}
+    assert params("grid-01")["scene"] == {"scenes_dir": "scenes", "grid_subsample": 4}
+    assert params("heldout")["scene"] == {"scenes_dir": "scenes", "grid_subsample": 4, "heldout": {"count": 4, "seed": 7}}
 
 
 def test_evaluation_points_use_the_scenes_evaluation_spp_scale(make_scene):

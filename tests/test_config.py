@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import REPO, base_scene_spec, volume_scene_spec
 
-from probeinterp.scene.config import ConfigError, load_config, load_scene, read_yaml, validate_config
+from probeinterp.scene.config import ConfigError, load_config, load_scene, read_yaml, scene_config, validate_config
 
 
 def test_shipped_configs_and_scenes_validate():
@@ -134,6 +134,38 @@ def test_geometry_does_not_depend_on_the_config(make_scene, mini_config):
     one = make_scene(spec).objects
     two = make_scene(spec, config=dict(mini_config, grid_subsample=2)).objects
     assert len(one) > 0 and [o.center.tolist() for o in one] == [o.center.tolist() for o in two]
+
+
+def test_scene_config_holds_what_the_positions_are_drawn_from(mini_config):
+    """A job's `scene` param: probes and points A-D need only the scenes' folder, the grid its subsampling,
+    the held-out set (kept off the grid) that and heldout.*."""
+    assert scene_config(mini_config, ["probes", "points"]) == {"scenes_dir": "scenes"}
+    assert scene_config(mini_config, ["grid"]) == {"scenes_dir": "scenes", "grid_subsample": 4}
+    assert scene_config(mini_config, ["heldout"]) == {"scenes_dir": "scenes", "grid_subsample": 4,
+                                                      "heldout": {"count": 4, "seed": 7}}
+    with pytest.raises(ValueError, match=r"unknown capture sets \['grid-00'\]"):
+        scene_config(mini_config, ["grid-00"])
+
+
+def test_a_scene_loaded_under_part_of_the_config_has_only_those_positions(mini_config):
+    config = dict(mini_config, scenes_dir=str(REPO / "scenes"))
+    full = load_scene("building", config)
+    points = load_scene("building", scene_config(config, ["points"]))
+    grid = load_scene("building", scene_config(config, ["grid"]))
+    heldout = load_scene("building", scene_config(config, ["heldout"]))
+    for scene in (points, grid, heldout):
+        for capture_set in ("probes", "points"):
+            assert scene.positions(capture_set).keys() == full.positions(capture_set).keys()
+            assert np.array_equal(np.array(list(scene.positions(capture_set).values())),
+                                  np.array(list(full.positions(capture_set).values())))
+    assert [o.center.tolist() for o in points.objects] == [o.center.tolist() for o in full.objects]
+    assert np.array_equal(np.array(list(grid.grid.values())), np.array(list(full.grid.values())))
+    assert np.array_equal(np.array(list(heldout.heldout.values())), np.array(list(full.heldout.values())))
+    with pytest.raises(ConfigError, match=r"building.yaml: no training grid: the scene was loaded without "
+                                          r"grid_subsample \(scene_config\)"):
+        points.positions("grid")
+    with pytest.raises(ConfigError, match=r"no held-out set: the scene was loaded without heldout"):
+        grid.positions("heldout")
 
 
 def test_speed_variants_are_checked():

@@ -60,8 +60,16 @@ def capture_priority(wildcards):
 
 
 def get_capture_params(wildcards):
-    """Only what this capture set depends on: a config change re-renders the sets it affects, no others."""
+    """Only what this capture set depends on: a config change re-renders the sets it affects, no others
+    (its `scene`, what the capture loads its scene under, is get_scene_config's of the set)."""
     return capture_params(wildcards.capture_set, config)
+
+
+def get_scene_config(*capture_sets):
+    """A `scene` param, the config a job's script loads its scenes under (load_scene): of the config, only
+    what the positions of `capture_sets` (probes, points, grid, heldout) are drawn from, so that an edit of
+    grid_subsample or heldout re-runs only the jobs that use the grid or the held-out set."""
+    return pi_config.scene_config(config, capture_sets)
 
 
 def get_scene_file(wildcards):

@@ -8,6 +8,7 @@ rule pack_dataset:
     output:
         "results/{scene}/dataset.npz",  # kept: small, and the variants of the trade-off train from it too
     params:
+        scene=get_scene_config("grid"),
         encoding=config["training"]["encoding"],
     priority: training_priority
     log:

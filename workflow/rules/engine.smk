@@ -98,6 +98,7 @@ rule evaluate_compression:
     output:
         "results/{scene}/tables/compression.csv",
     params:
+        scene=get_scene_config("points", "heldout"),
         models=COMPRESSED_MODELS,
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
     threads: WHOLE_MACHINE  # timed alone, as speed_scene

@@ -5,7 +5,9 @@ rule predict:
     output:
         expand("results/{{scene}}/predictions/{method}/{point}.exr", method=METHODS, point=POINTS),
     params:
+        scene=get_scene_config("points"),
         methods=METHODS,
+        device=config["training"]["device"],
     log:
         "results/logs/predict/{scene}.log",
     benchmark:
@@ -27,6 +29,7 @@ rule evaluate_scene:
     output:
         **{metric: f"results/{{scene}}/tables/{metric}.csv" for metric in ACCURACY_METRICS},
     params:
+        scene=get_scene_config("points"),
         methods=METHODS,
         noise_floor=NOISE_FLOOR,
     log:
@@ -50,8 +53,10 @@ rule evaluate_heldout:
         summary="results/{scene}/tables/heldout.csv",
         points="results/{scene}/tables/heldout_points.csv",
     params:
+        scene=get_scene_config("heldout"),
         methods=METHODS,
         bootstrap_samples=config["evaluation"]["bootstrap_samples"],
+        device=config["training"]["device"],
     log:
         "results/logs/evaluate/{scene}_heldout.log",
     benchmark:

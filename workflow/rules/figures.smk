@@ -5,6 +5,9 @@ rule figure_triangulation:
         scenes=[str(scene.path) for scene in SCENES.values()],
     output:
         report("results/figures/triangulation.png", caption="../report/triangulation.rst", category="Scenes"),
+    params:
+        scenes=list(SCENES),
+        scene=get_scene_config("points", "grid"),
     log:
         "results/logs/figures/triangulation.log",
     benchmark:
@@ -41,6 +44,7 @@ rule figure_scenes:
     output:
         report("results/figures/scenes.png", caption="../report/scenes.rst", category="Scenes"),
     params:
+        scenes=list(SCENES),
         exposures=[scene.exposure for scene in SCENES.values()],
     log:
         "results/logs/figures/scenes.log",

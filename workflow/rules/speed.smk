@@ -11,7 +11,9 @@ rule speed_scene:
         strip=report("results/figures/render_loop_{scene}.png", caption="../report/render_loop.rst",
                      category="Speed", labels={"scene": "{scene}"}),
     params:
+        scene=get_scene_config("points"),
         methods=METHODS,
+        device=config["training"]["device"],
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
         render=config["render"],
         engine=config["engine"],
@@ -95,6 +97,8 @@ rule evaluate_variant:
     output:
         "results/{scene}/tables/variants/{model}_w{width}_h{height}.csv",
     params:
+        scene=get_scene_config("points", "heldout"),
+        device=config["training"]["device"],
         repeats=config["speed"]["repeats"],
         frames=config["speed"]["loop_frames"],
     threads: WHOLE_MACHINE  # timed alone, as speed_scene

@@ -54,6 +54,7 @@ rule evaluate_stack:
     output:
         "results/{scene}/tables/stack.csv",
     params:
+        scene=get_scene_config("heldout"),
         heights=lambda wildcards: list(get_planes(wildcards).values()),
         bootstrap_samples=config["evaluation"]["bootstrap_samples"],
     log:

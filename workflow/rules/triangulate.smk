@@ -8,8 +8,7 @@ rule triangulate:
         triangulation="results/{scene}/triangulation.json",
         coverage="results/{scene}/tables/coverage.csv",
     params:
-        grid_subsample=config["grid_subsample"],
-        heldout=config["heldout"],
+        scene=get_scene_config(*pi_config.CAPTURE_SETS),
     priority: training_priority
     log:
         "results/logs/triangulate/{scene}.log",

@@ -3,6 +3,6 @@ from probeinterp.core.logs import logged
 from probeinterp.scene.config import load_scene
 
 with logged(snakemake.log[0]):
-    # params.capture["positions"] (grid_subsample, heldout) are what load_scene draws this set's positions from
-    capture(load_scene(snakemake.wildcards.scene, snakemake.config), out_dir=snakemake.output[0],
+    # params.capture["scene"]: the config this set's positions are drawn from (grid_subsample, heldout), no more
+    capture(load_scene(snakemake.wildcards.scene, snakemake.params.capture["scene"]), out_dir=snakemake.output[0],
             threads=snakemake.threads, **snakemake.params.capture["render"])

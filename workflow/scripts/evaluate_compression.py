@@ -5,7 +5,7 @@ from probeinterp.core.logs import logged
 from probeinterp.core.names import IDW
 from probeinterp.evaluation.compression import compression_variants, evaluate_compression
 from probeinterp.evaluation.render_loop import loop_path
-from probeinterp.evaluation.tables import write_table
+from probeinterp.evaluation.tables import write_layout_table
 from probeinterp.learning.dataset import training_positions
 from probeinterp.methods.probes import ProbeBlend
 from probeinterp.scene.config import load_scene
@@ -13,7 +13,7 @@ from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)
-    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    scene = load_scene(snakemake.wildcards.scene, snakemake.params.scene)
     speed, files = snakemake.params.speed, snakemake.input
     path = loop_path(scene.positions("points"), speed["loop_frames"])
     idw = ProbeBlend.from_files(IDW, files.probes, Triangulation.from_json(files.triangulation))
@@ -24,5 +24,4 @@ with logged(snakemake.log[0]):
                                         files.get(f"{model}_pruned"), calibration)
         rows += evaluate_compression(scene, variants, idw, files.heldout, path, speed["repeats"],
                                      speed["full_size_height"], speed["full_size_repeats"], speed.get("max_timing_s"))
-    write_table(pd.DataFrame(rows), snakemake.output[0], index=["model", "variant"], columns="scene",
-                values="full_total_vs_idw")
+    write_layout_table(pd.DataFrame(rows), "compression", snakemake.output[0], per_scene=True)

@@ -1,7 +1,7 @@
 from probeinterp.core.logs import logged
 from probeinterp.core.names import IDW, STACKED_MODEL
 from probeinterp.evaluation.evaluate import evaluate_heldout
-from probeinterp.evaluation.tables import stack_table, write_table
+from probeinterp.evaluation.tables import stack_table, write_layout_table
 from probeinterp.methods.cnn import CNNMethod
 from probeinterp.methods.probes import ProbeBlend
 from probeinterp.methods.stack import BLENDS, PlaneStack
@@ -9,7 +9,7 @@ from probeinterp.scene.config import load_scene
 from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
-    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    scene = load_scene(snakemake.wildcards.scene, snakemake.params.scene)
     triangulation = Triangulation.from_json(snakemake.input.triangulation)
     planes = [CNNMethod.load(path) for path in snakemake.input.planes]
     stacks = [PlaneStack(planes, snakemake.params.heights, blend) for blend in BLENDS]
@@ -17,5 +17,4 @@ with logged(snakemake.log[0]):
                IDW: ProbeBlend.from_files(IDW, snakemake.input.probes, triangulation)}
     samples = snakemake.params.bootstrap_samples
     summary, points = evaluate_heldout(scene, methods, snakemake.input.heldout, samples, triangulation)
-    write_table(stack_table(summary, points, samples), snakemake.output[0], index=["metric", "method"], columns="scene",
-                values="mean")
+    write_layout_table(stack_table(summary, points, samples), "stack", snakemake.output[0], per_scene=True)

@@ -4,6 +4,6 @@ from probeinterp.scene.config import load_scene
 from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
-    scenes = [load_scene(name, snakemake.config) for name in snakemake.config["scenes"]]
+    scenes = [load_scene(name, snakemake.params.scene) for name in snakemake.params.scenes]
     triangulations = [Triangulation.from_json(path) for path in snakemake.input.triangulations]
     plot_triangulations(scenes, triangulations, snakemake.output[0])

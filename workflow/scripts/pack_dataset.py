@@ -5,7 +5,7 @@ from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     summary = pack(
-        load_scene(snakemake.wildcards.scene, snakemake.config),
+        load_scene(snakemake.wildcards.scene, snakemake.params.scene),
         Triangulation.from_json(snakemake.input.triangulation),
         snakemake.input.grid,
         snakemake.input.probes,

@@ -11,10 +11,10 @@ from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
     torch.set_num_threads(snakemake.threads)
-    scene = load_scene(snakemake.wildcards.scene, snakemake.config)
+    scene = load_scene(snakemake.wildcards.scene, snakemake.params.scene)
     triangulation = Triangulation.from_json(snakemake.input.triangulation)
     models_dir = Path(snakemake.input.models[0]).parent
-    device = str(select_device(snakemake.config["training"]["device"]))  # the CNNs on CUDA where training was
+    device = str(select_device(snakemake.params.device))  # the CNNs on CUDA where training was
     methods = load_methods(snakemake.params.methods, models_dir, snakemake.input.probes, triangulation, device=device)
     for name, method in methods.items():
         predict_points(method, scene, Path(snakemake.output[0]).parent.parent / name)

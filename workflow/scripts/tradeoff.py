@@ -2,12 +2,12 @@ import pandas as pd
 
 from probeinterp.core.logs import logged
 from probeinterp.evaluation.figures import plot_tradeoff
-from probeinterp.evaluation.tables import compressed_variants, tradeoff_table, write_table
+from probeinterp.evaluation.tables import compressed_variants, tradeoff_table, write_layout_table
 
 with logged(snakemake.log[0]):
     variants = [pd.read_csv(path) for path in snakemake.input.variants]
     variants.append(compressed_variants(pd.read_csv(snakemake.input.compression)))
     frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout),
                            pd.concat(variants, ignore_index=True))
-    write_table(frame, snakemake.output.table)
+    write_layout_table(frame, "tradeoff", snakemake.output.table)
     plot_tradeoff(frame, snakemake.output.figure)

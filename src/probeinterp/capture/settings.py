@@ -1,6 +1,8 @@
 """What each capture job of the workflow renders, and the config keys its panoramas depend on."""
 from __future__ import annotations
 
+from ..scene.config import scene_config
+
 EVALUATION_SETS = ("points", "heldout")  # rendered twice: the ground truth and an independent repeat
 
 
@@ -28,15 +30,10 @@ def capture_settings(capture_set: str, render: dict, grid_shards: int) -> dict:
 
 def capture_params(capture_set: str, config: dict) -> dict:
     """Everything one capture set's panoramas depend on besides the scene file: `render`, capture()'s
-    keyword arguments, and `positions`, the config keys its positions are drawn from (the grid's
+    keyword arguments, and `scene`, the config load_scene draws its positions from (scene_config: the grid's
     subsampling; for the held-out set also heldout.*, which keeps its distance from the grid). A capture
     job's params are exactly this, so a config change re-renders only the sets it affects."""
     render = config["render"]
     settings = capture_settings(capture_set, render, config["capture"]["grid_shards"])
-    positions = {}
-    if settings["capture_set"] in ("grid", "heldout"):
-        positions["grid_subsample"] = config["grid_subsample"]
-    if settings["capture_set"] == "heldout":
-        positions["heldout"] = config["heldout"]
     return {"render": {"height": render["height"], "max_depth": render["max_depth"], **settings},
-            "positions": positions}
+            "scene": scene_config(config, [settings["capture_set"]])}

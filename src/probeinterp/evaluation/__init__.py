@@ -7,5 +7,5 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "timing": ["time_method", "timing_rows", "timing_twin"],
     "render_loop": ["measure"],
     "compression": ["evaluate_compression"],
-    "tables": ["write_table"],
+    "tables": ["LAYOUTS", "SCENE_LAYOUTS", "write_table", "write_layout_table"],
 })

@@ -3,12 +3,52 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import NamedTuple
 
 import pandas as pd
 
 from ..core.atomic import atomic_path, write_text
 from ..core.names import IDW, STACKED_MODEL, TIMING_ONLY
 from .metrics import ACCURACY_METRICS
+
+
+class Layout(NamedTuple):
+    """A table's markdown: its rows pivoted to the paper's layout (`index` as rows, `columns` as columns,
+    `values` in the cells); without `columns`, the rows as they are."""
+    index: str | list[str] | None = None
+    columns: str | None = None
+    values: str | None = None
+
+
+AS_IS = Layout()
+# Every table's layout, by name: of the tables of all scenes (results/tables/<name>.csv) ...
+LAYOUTS: dict[str, Layout] = {
+    **{metric: Layout(["scene", "point"], "method", metric) for metric in ACCURACY_METRICS},
+    "heldout": Layout(["metric", "method"], "scene", "mean"),
+    "heldout_points": Layout(["scene", "point", "y"], "method", "mse"),
+    "stack": Layout(["metric", "method"], "scene", "mean"),
+    "coverage": Layout("scene", "set", "share_outside"),
+    "timing": Layout(["method", "variant", "map_size"], "scene", "total_ms"),
+    "fps": Layout(["material", "method"], "scene", "fps"),
+    "smoothness": Layout("method", "scene", "max_excess"),
+    "compression": Layout(["model", "variant"], "scene", "full_total_vs_idw"),
+    "loss": Layout("scene", "model", "last_loss"),
+    "training_time": Layout("scene", "model", "wall_s"),
+    "tradeoff": AS_IS,
+}
+# ... and of one scene's (results/<scene>/tables/<name>.csv), the rows that combine_table concatenates
+SCENE_LAYOUTS: dict[str, Layout] = {
+    **{metric: Layout("point", "method", metric) for metric in ACCURACY_METRICS},
+    "heldout": LAYOUTS["heldout"],
+    "heldout_points": Layout(["point", "y"], "method", "mse"),
+    "stack": LAYOUTS["stack"],
+    "coverage": AS_IS,
+    "timing": Layout(["method", "variant"], "map_size", "total_ms"),
+    "fps": AS_IS,
+    "smoothness": AS_IS,
+    "compression": LAYOUTS["compression"],
+    "variant": AS_IS,  # a trade-off variant's row: variants/<model>_w<width>_h<height>.csv
+}
 
 
 def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[str] | None = None,
@@ -22,6 +62,15 @@ def write_table(frame: pd.DataFrame, csv_path: str | Path, *, index: str | list[
                                                              aggfunc="first", sort=False)
     markdown = layout.to_markdown(index=columns is not None, floatfmt=".4g")
     write_text(csv_path.with_suffix(".md"), f"<!-- generated from {csv_path.name} -->\n{markdown}\n")
+
+
+def write_layout_table(frame: pd.DataFrame, name: str, csv_path: str | Path, *, per_scene: bool = False) -> None:
+    """write_table in the layout of table `name`: LAYOUTS' (all scenes), or with `per_scene` SCENE_LAYOUTS'."""
+    layouts = SCENE_LAYOUTS if per_scene else LAYOUTS
+    if name not in layouts:
+        raise KeyError(f"no layout for a table '{name}' of {'one scene' if per_scene else 'all scenes'} "
+                       f"(tables: {', '.join(layouts)})")
+    write_table(frame, csv_path, **layouts[name]._asdict())
 
 
 def read_summaries(paths: list[str | Path]) -> pd.DataFrame:

@@ -3,7 +3,7 @@ coordinate normalisation and the Mitsuba scene a scene file describes."""
 import lazy_loader
 
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
-    "config": ["ConfigError", "Scene", "read_yaml", "load_config", "validate_config", "load_scene"],
+    "config": ["ConfigError", "Scene", "read_yaml", "load_config", "validate_config", "scene_config", "load_scene"],
     "triangulation": ["Triangulation", "TriangulationError", "coverage"],
     "normalisation": ["Normalisation"],
     "scenegen": ["load_mitsuba_scene"],

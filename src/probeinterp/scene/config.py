@@ -25,6 +25,7 @@ POINT_NAMES = ("A", "B", "C", "D")
 HELDOUT_MIN_SPACINGS = 0.25
 HELDOUT_ROUNDS = 100  # rounds of rejection sampling, each of 4 x heldout.count uniform candidates
 TRAINING_POINTS = ("A", "B")  # members of the training grid; C and D are not
+CAPTURE_SETS = ("probes", "points", "grid", "heldout")
 
 
 class ConfigError(ValueError):
@@ -102,14 +103,19 @@ class Scene:
     A scene varies in what its ROI declares: a plane at one height (`roi.height`; coordinates x, z) or a
     volume, the polygons times a height range (`roi.height_range`; coordinates x, y, z). Probes, the
     training grid, points A-D and held-out points are coordinates of that dimension; `positions` gives them
-    in the world."""
+    in the world. Loaded without grid_subsample (see scene_config) a scene has no training grid, and without
+    heldout.* no held-out set: asking for one is a ConfigError."""
 
     name: str
     path: Path
     spec: dict
-    grid_subsample: int
-    heldout_count: int
-    heldout_seed: int
+    grid_subsample: int | None = None
+    heldout_count: int | None = None
+    heldout_seed: int | None = None
+
+    def _require(self, setting: str, value, needed_for: str) -> None:
+        if value is None:
+            raise ConfigError(f"{self.path}: no {needed_for}: the scene was loaded without {setting} (scene_config)")
 
     @property
     def dimension(self) -> int:
@@ -169,6 +175,7 @@ class Scene:
     @cached_property
     def grid(self) -> dict[str, np.ndarray]:
         """Training-grid points: lattice origin + k * grid_subsample * spacing, inside the ROI."""
+        self._require("grid_subsample", self.grid_subsample, "training grid")
         return self._lattice(self.grid_subsample)
 
     @cached_property
@@ -208,6 +215,7 @@ class Scene:
         """Uniform random ROI points (rejection sampling over the ROI bounds, seeded) outside every object
         and at least `heldout_min_distance` from every probe and training-grid point. Raises ConfigError
         when HELDOUT_ROUNDS rounds do not find heldout.count of them."""
+        self._require("heldout", self.heldout_count, "held-out set")
         rng = np.random.default_rng(self.heldout_seed)
         lo, hi = self.roi_bounds
         keep_away = cKDTree(np.array([*self.probes.values(), *self.grid.values()]))
@@ -236,7 +244,9 @@ class Scene:
 
     def positions(self, capture_set: str) -> dict[str, np.ndarray]:
         """Named 3-D positions (x, height, z) of one capture set: probes, points, grid or heldout."""
-        named = {"probes": self.probes, "points": self.points, "grid": self.grid, "heldout": self.heldout}[capture_set]
+        if capture_set not in CAPTURE_SETS:
+            raise KeyError(capture_set)
+        named = getattr(self, capture_set)  # only this set's: a scene may be loaded without the grid's settings
         return {name: self.to_world(p)[0] for name, p in named.items()}
 
     @property
@@ -255,7 +265,8 @@ class Scene:
         return keys
 
     def check(self) -> None:
-        """Semantic checks a schema cannot express; raises ConfigError naming the scene file and key."""
+        """Semantic checks a schema cannot express; raises ConfigError naming the scene file and key. The
+        training grid's and the held-out set's are made where the scene was loaded with their settings."""
         where = f"{self.path}"
         d = self.dimension
         axes = ", ".join(AXIS_NAMES[d])
@@ -279,15 +290,15 @@ class Scene:
         if np.linalg.matrix_rank(centred, tol=self.tolerance * len(probes)) < d:
             needs = "a volume: put probes at more than one height" if d == 3 else "area"
             raise ConfigError(f"{where}: probes: all probes are {DEGENERATE[d]}; {SIMPLEX_NAMES[d]} need {needs}")
-        grid = np.array(list(self.grid.values()))
-        if len(grid) == 0:
+        grid = None if self.grid_subsample is None else np.array(list(self.grid.values()))
+        if grid is not None and len(grid) == 0:
             raise ConfigError(f"{where}: grid: no training-grid point falls inside the ROI")
         for name, xz in self.points.items():
             if not self.in_roi(xz)[0]:
                 raise ConfigError(f"{where}: points.{name}: {xz.tolist()} is outside the ROI "
                                   f"{'polygons and height range' if d == 3 else 'polygons'}")
-            on_grid = np.linalg.norm(grid - xz, axis=1).min() <= self.tolerance
-            if name in ("A", "B") and not on_grid:
+            on_grid = grid is not None and np.linalg.norm(grid - xz, axis=1).min() <= self.tolerance
+            if grid is not None and name in ("A", "B") and not on_grid:
                 raise ConfigError(
                     f"{where}: points.{name}: {xz.tolist()} is not on the training grid "
                     f"(origin {self.spec['grid']['origin']}, spacing {self.spec['grid']['spacing']} "
@@ -296,11 +307,29 @@ class Scene:
                 raise ConfigError(f"{where}: points.{name}: {xz.tolist()} is a training-grid point; C and D must not be")
             if np.linalg.norm(probes - xz, axis=1).min() <= self.tolerance:
                 raise ConfigError(f"{where}: points.{name}: {xz.tolist()} coincides with a probe")
-        self.heldout  # noqa: B018 -- sampled now, so a config that cannot meet its distance fails at load
+        if self.heldout_count is not None:
+            self.heldout  # noqa: B018 -- sampled now, so a config that cannot meet its distance fails at load
+
+
+def scene_config(config: dict, capture_sets=()) -> dict:
+    """What load_scene reads of a validated config, for a job that uses the positions of `capture_sets`
+    (of CAPTURE_SETS): the scene files' folder, grid_subsample for the training grid or the held-out set (kept
+    away from the grid), heldout.* for the held-out set. Probes and points A-D come from the scene file
+    alone. A workflow job's params hold this, so that a config edit re-runs only the jobs it affects."""
+    unknown = set(capture_sets) - set(CAPTURE_SETS)
+    if unknown:
+        raise ValueError(f"scene_config: unknown capture sets {sorted(unknown)} (known: {', '.join(CAPTURE_SETS)})")
+    part = {"scenes_dir": config["scenes_dir"]}
+    if {"grid", "heldout"} & set(capture_sets):
+        part["grid_subsample"] = config["grid_subsample"]
+    if "heldout" in capture_sets:
+        part["heldout"] = config["heldout"]
+    return part
 
 
 def load_scene(name: str, config: dict) -> Scene:
-    """Load, validate and check `<scenes_dir>/<name>.yaml` under a validated config."""
+    """Load, validate and check `<scenes_dir>/<name>.yaml` under a validated config, or under the part of one
+    that scene_config picks (without grid_subsample, no training grid; without heldout, no held-out set)."""
     path = Path(config["scenes_dir"]) / f"{name}.yaml"
     if not path.is_file():
         known = sorted(p.stem for p in Path(config["scenes_dir"]).glob("*.yaml"))
@@ -312,7 +341,8 @@ def load_scene(name: str, config: dict) -> Scene:
         if not xml_path.is_file():
             raise ConfigError(f"{path}: geometry.mitsuba_xml: no such file {xml_path}")
         spec["geometry"]["mitsuba_xml"] = str(xml_path)
-    scene = Scene(name=name, path=path, spec=spec, grid_subsample=config["grid_subsample"],
-                  heldout_count=config["heldout"]["count"], heldout_seed=config["heldout"]["seed"])
+    heldout = config.get("heldout", {})
+    scene = Scene(name=name, path=path, spec=spec, grid_subsample=config.get("grid_subsample"),
+                  heldout_count=heldout.get("count"), heldout_seed=heldout.get("seed"))
     scene.check()
     return scene

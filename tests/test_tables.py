@@ -1,0 +1,42 @@
+"""Table layouts: one place names every table's markdown pivot; the table jobs import it without torch."""
+import re
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+from conftest import REPO
+
+from probeinterp.evaluation.tables import LAYOUTS, SCENE_LAYOUTS, write_layout_table, write_table
+
+
+def test_every_table_combine_table_writes_has_both_layouts():
+    rules = (REPO / "workflow" / "rules" / "evaluate.smk").read_text()
+    combined = re.search(r'rule combine_table:.*?table="([^"]+)"', rules, re.S).group(1).split("|")
+    assert len(combined) > 5 and set(combined) <= set(LAYOUTS) and set(combined) <= set(SCENE_LAYOUTS)
+
+
+def test_a_layout_pivots_as_named(tmp_path):
+    frame = pd.DataFrame({"scene": ["a", "a", "b", "b"], "point": ["H0", "H1", "H0", "H1"], "y": [1.0, 2.0, 1.0, 2.0],
+                          "method": ["idw"] * 4, "mse": [0.5, 0.25, 1.0, 2.0]})
+    write_layout_table(frame, "heldout_points", tmp_path / "named.csv")
+    write_table(frame, tmp_path / "explicit.csv", index=["scene", "point", "y"], columns="method", values="mse")
+    for suffix in (".csv", ".md"):
+        named, explicit = (tmp_path / f"{stem}{suffix}" for stem in ("named", "explicit"))
+        assert named.read_text().replace("named", "explicit") == explicit.read_text()
+    write_layout_table(frame[frame["scene"] == "a"], "heldout_points", tmp_path / "scene.csv", per_scene=True)
+    assert "| ('H0', 1.0)" in (tmp_path / "scene.md").read_text()  # one scene's rows: point and height
+    write_layout_table(frame, "tradeoff", tmp_path / "as_is.csv")
+    assert (tmp_path / "as_is.md").read_text().splitlines()[1].split("|")[1].strip() == "scene"  # rows as they are
+
+
+def test_a_table_without_a_layout_is_named():
+    with pytest.raises(KeyError, match="no layout for a table 'nowhere' of one scene"):
+        write_layout_table(pd.DataFrame(), "nowhere", "unused.csv", per_scene=True)
+
+
+def test_tables_import_without_torch():
+    code = ("import sys, probeinterp.evaluation.tables; "
+            "assert 'torch' not in sys.modules, 'evaluation.tables imported torch'")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
