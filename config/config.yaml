@@ -21,7 +21,7 @@ speed:
   repeats: 100
   full_size_height: 256
   full_size_repeats: 10
-  full_size_depth_methods: false  # the warp at 512 x 256 is too slow on 2 cores for this budget (timing.csv at 128 x 64)
+  full_size_depth_methods: true  # reproject and cnn3 timed at full_size_height too
   loop_frames: 48
   frame_size: 128
   max_timing_s: 2.0       # a slow method's timing stops after 2 s of predictions (at least 10 repeats)

@@ -78,7 +78,7 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
     truth = cast(query, [ROOM])[0]
     result = reproject(geometry, query)
     error = np.abs(result.result.numpy() - truth).mean()
-    idw_error = np.abs(result.idw.numpy() - truth).mean()
+    idw_error = np.abs(result.plain.numpy() - truth).mean()
     assert result.hole.float().mean() < 0.01
     assert error < 0.005 and error < 0.05 * idw_error, (error, idw_error)
     # the nearest surface is at the true distance (walls are planes), except near the room's edges and
@@ -100,7 +100,7 @@ def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
     hole = result.hole.numpy()
     assert hole.any()
     assert np.isinf(depth[hole]).all()  # holes are where the truth sees sky: behind the box from every probe
-    np.testing.assert_allclose(result.result.numpy()[hole], result.idw.numpy()[hole])
+    np.testing.assert_allclose(result.result.numpy()[hole], result.plain.numpy()[hole])
     # the face the probes saw (facing -z) is drawn where the query sees it, with its own texture; the face
     # facing +x, which no probe saw, cannot be (the probes' sky shows there: a limitation of any warp)
     front = np.isfinite(depth) & (normals[..., 2] < -0.5)
@@ -174,3 +174,42 @@ def test_captured_probes_store_the_depth_of_hits_and_inf_for_misses(make_scene, 
     ahead = depth[H // 2 - 1, 3 * H // 2]  # just above the horizon, looking along -x
     assert position[0] == 0 and ahead == pytest.approx(4.0, rel=0.05)
     assert np.abs(normals[H // 2 - 1, 3 * H // 2] - [1, 0, 0]).max() < 1e-3
+
+
+def _crossing_changes(method, start, end, steps=30):
+    """Mean absolute change of the map between consecutive queries on the segment start -> end, and the
+    step at which the enclosing simplex changes."""
+    path = [start + (end - start) * s / steps for s in range(steps + 1)]
+    maps = [method.predict(p) for p in path]
+    simplices = [tuple(method.triangulation.locate(method.triangulation.coordinates(p))[0]) for p in path]
+    crossing = next(s for s in range(steps) if simplices[s] != simplices[s + 1])
+    return np.array([np.abs(b - a).mean() for a, b in zip(maps, maps[1:])]), crossing
+
+
+def test_crossing_a_simplex_edge_changes_the_map_no_more_than_the_steps_beside_it():
+    """Four probes, two triangles sharing an edge, a pillar: a query crossing the edge in 4 mm steps. Where
+    the simplex changes, the probe that leaves has no weight and no say in what is visible, so the map
+    changes no more there than one step before or after. (With the paper's IDW weights, which do not vanish
+    at an edge, the change there is 4-9 times that of the steps beside it.)"""
+    pillar = ((-1.23, 0.0, 1.06), (-0.47, 4.0, 1.82), False)
+    probes = np.array([[-3.0, 1.5, 2.0], [0.0, 1.5, -2.0], [0.0, 1.5, 2.5], [3.0, 1.5, 0.0]])
+    geometry = geometry_of([ROOM, pillar], probes)
+    triangulation = Triangulation(["a", "b", "c", "d"], probes[:, [0, 2]], np.array([[0, 1, 2], [1, 3, 2]]))
+    changes, crossing = _crossing_changes(Reprojection(geometry, triangulation), np.array([-0.06, 1.2, 0.3]),
+                                          np.array([0.06, 1.2, 0.32]))
+    beside = max(changes[crossing - 1], changes[crossing + 1])
+    assert changes[crossing] <= 1.5 * beside + 1e-4, (changes[crossing - 2:crossing + 3], crossing)
+
+
+def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path):
+    from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
+
+    geometry = geometry_of([ROOM])
+    triangulation = Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]]))
+    method = Reprojection(geometry, triangulation)
+    info = export_probe_meshes(method, tmp_path)
+    assert sorted(p.name for p in tmp_path.glob("*.ply")) == ["a.ply", "b.ply", "c.ply"]
+    assert info["probes"]["b"]["position"] == PROBES[1].tolist() and "barycentric" in info["blend"]["weights"]
+    report = check_probe_meshes(method, tmp_path, [0.3, 1.2, -0.4])
+    for row in report["probes"]:
+        assert row["shared_coverage"] > 0.99 and row["relative_difference"] < 1e-3, row

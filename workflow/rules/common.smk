@@ -175,6 +175,7 @@ def get_final_outputs():
         "results/figures/tradeoff.png",
         "results/figures/smoothness.png",
         *expand("results/{scene}/models/{model}.onnx", scene=SCENES, model=MODELS),
+        *expand("results/{scene}/models/probe_meshes.json", scene=SCENES),
         *expand("results/{scene}/prefiltered/{method}/{point}.cube.exr", scene=SCENES, method=PREFILTER_METHODS,
                 point=POINTS),
     ]

@@ -17,6 +17,27 @@ rule export_onnx:
         "../scripts/export_onnx.py"
 
 
+rule export_probe_meshes:
+    """Every probe as a PLY mesh with its radiance as vertex colour and how `reproject` blends them, for an
+    engine; refused unless Mitsuba's render of the meshes from a held-out point matches the warp."""
+    input:
+        probes="results/{scene}/probes",
+        triangulation="results/{scene}/triangulation.json",
+        heldout="results/{scene}/heldout",
+    output:
+        meshes=directory("results/{scene}/models/probe_meshes"),
+        check="results/{scene}/models/probe_meshes.json",
+    threads: 1
+    log:
+        "results/logs/export/{scene}/probe_meshes.log",
+    benchmark:
+        "results/benchmarks/export/{scene}/probe_meshes.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/export_probe_meshes.py"
+
+
 rule prefilter_points:
     """What an engine loads at points A-D: each method's map as a GGX-prefiltered mip chain (latlong parts)
     and as cube faces (OpenGL / Unity order)."""

@@ -3,14 +3,16 @@
 Every probe stores, beside its radiance, the radial depth and the surface normal along each pixel-centre
 ray (panorama.read_geometry). Its pixels become world points, and neighbouring points are joined into a
 mesh, two triangles a pixel quad, except where the surface is discontinuous. Seen from the query point,
-each probe's mesh is rasterised in the latlong image (depth and radiance interpolated barycentrically), with
-a point-splat layer underneath for surfaces too thin to keep a triangle (a column one pixel wide), and each
-probe's sky (rays that escaped) kept in its direction, infinitely far. A z-buffer per probe keeps its
-nearest surface; across probes, only those that agree with the nearest surface of all are blended, with
-their IDW weights. Pixels no probe saw (disocclusions) are holes, filled from the plain IDW blend.
+each probe's mesh is ray cast through the query's pixel centres (Mitsuba's BVH, one per probe, built once:
+the cost is the pixels', whatever the triangles' size on screen), radiance interpolated barycentrically
+from the hit triangle's corners. A point-splat layer underneath keeps surfaces too thin to keep a triangle
+(a column one pixel wide), and each probe's sky (rays that escaped) stays in its direction, infinitely far.
+Each probe's nearest fragment per pixel is its view of the query's pixel.
 
-Everything is vectorised in torch: every (triangle, candidate pixel of its box) pair is enumerated at once
-and tested with one ray-triangle intersection.
+Across probes, the nearest surface occludes the others in proportion to its probe's confidence, and each
+probe is weighted by the query's barycentric coordinates in the simplex (`blend`): both go to zero before
+the query leaves the simplex, so no probe, and no surface only it sees, pops in or out at an edge. Pixels no
+probe saw (disocclusions) are holes, filled from the plain barycentric blend of the probes.
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ import torch
 from ..core.encoding import encode, to_unit
 from ..core.names import REPROJECT
 from ..core.panorama import pixel_directions, read_exr, read_geometry
+from ..scene.backend import mitsuba
 from ..scene.triangulation import Triangulation
 from .protocol import HdrMethod
 
@@ -43,18 +46,27 @@ SPLAT_STEPS = 2.0
 AGREE_STEPS = 2.0
 
 
+# A probe's mesh shows one of its pixels when the pixel's own ray hits the mesh within this relative distance
+# of the pixel's depth (float32 casting); the pixels it does not show keep a point splat.
+SHOWN_TOLERANCE = 1e-4
+# A probe whose blend weight is below this fades its surfaces' occlusion of the other probes' out linearly
+# (at this weight and above it occludes fully): near a simplex's edge, where its weight goes to zero, what
+# only it sees fades out instead of vanishing at the edge.
+OCCLUSION_FADE = 0.1
+
+
 @dataclass
 class Warp:
-    """One query's reprojection: per-probe warped radiance and masks, and the blended map.
+    """One query's reprojection: per-probe warped radiance and visibility, and the blended map.
 
     All maps are (height, width, ...) at the query's resolution; the probe axis comes first."""
 
-    colours: torch.Tensor    # (3, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)
-    agrees: torch.Tensor     # (3, h, w) the probe covers the pixel and its surface is the nearest of all (blended)
-    depth: torch.Tensor      # (h, w) distance from the query to the nearest surface (+inf: sky or hole)
-    hole: torch.Tensor       # (h, w) no probe covers the pixel: filled from the IDW blend
-    idw: torch.Tensor        # (h, w, 3) the plain IDW blend, the hole fill
-    result: torch.Tensor     # (h, w, 3) the reprojected map, linear HDR
+    colours: torch.Tensor     # (k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)
+    visibility: torch.Tensor  # (k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it
+    depth: torch.Tensor       # (h, w) distance from the query to the nearest visible surface (+inf: sky or hole)
+    hole: torch.Tensor        # (h, w) no probe covers the pixel: filled from the plain blend
+    plain: torch.Tensor       # (h, w, 3) the probes' plain blend with the same weights, the hole fill
+    result: torch.Tensor      # (h, w, 3) the reprojected map, linear HDR
 
 
 class ProbeGeometry:
@@ -84,21 +96,95 @@ class ProbeGeometry:
         self.colours = torch.from_numpy(np.ascontiguousarray(maps, dtype=np.float32).reshape(n, h * w, 3))
         self.surface_pixels = [torch.nonzero(v).view(-1) for v in self.valid]
         self.sky_pixels = [torch.nonzero(~v).view(-1) for v in self.valid]
-        self._meshes: dict[int, tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = {}
+        # the meshes are cast in float32 relative to the probes' centre: millimetres a kilometre away
+        self.origin = self.positions.mean(dim=0)
+        self._casters: list | None = None
+        self._splat_pixels: list[torch.Tensor] = []
 
-    def mesh(self, k: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Probe k's (triangles (t, 3), edges e1, e2 (t, 3) in world space), built on first use: a query
-        touches three probes, and the edges do not depend on it (float32 is ample for an edge)."""
-        if k not in self._meshes:
-            h, w = self.height, self.width
-            points = self.points[k].numpy()
-            triangles = torch.from_numpy(mesh_triangles(self.positions[k].numpy(), points.reshape(h, w, 3),
-                                                        self.depths[k].reshape(h, w).astype(np.float64),
-                                                        self.normals[k].reshape(h, w, 3).astype(np.float64)))
-            corner = self.points[k][triangles[:, 0]]
-            self._meshes[k] = (triangles, (self.points[k][triangles[:, 1]] - corner).float(),
-                               (self.points[k][triangles[:, 2]] - corner).float())
-        return self._meshes[k]
+    def triangles(self, k: int) -> np.ndarray:
+        """Probe k's mesh: triangles (t, 3) of flat pixel indices (mesh_triangles)."""
+        h, w = self.height, self.width
+        return mesh_triangles(self.positions[k].numpy(), self.points[k].numpy().reshape(h, w, 3),
+                              self.depths[k].reshape(h, w).astype(np.float64),
+                              self.normals[k].reshape(h, w, 3).astype(np.float64))
+
+    def cast(self, k: int, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
+        k's mesh (MeshCaster.cast: first hits, or the probe's sky at infinity)."""
+        self._build()
+        return self._casters[k].cast(query - self.origin)
+
+    def splat_pixels(self, k: int) -> torch.Tensor:
+        """Probe k's surface pixels that its own mesh does not show from the probe itself (a column one pixel
+        wide, a point at the mesh's border): what only splats can show. Elsewhere the mesh covers the
+        splat's pixel in front of it from any query."""
+        self._build()
+        return self._splat_pixels[k]
+
+    def _build(self) -> None:
+        """Every probe's mesh and BVH at once, so that no query pays for building one."""
+        if self._casters is not None:
+            return
+        self._casters, self._splat_pixels = [], []
+        depths = torch.from_numpy(self.depths)
+        for k in range(len(self.positions)):
+            caster = MeshCaster(self.points[k] - self.origin, self.triangles(k), self.colours[k], ~self.valid[k],
+                                self.directions)
+            self._casters.append(caster)
+            _, own, _ = caster.cast(self.positions[k] - self.origin)  # also compiles the probe's kernel
+            shown = torch.isfinite(own) & ((own - depths[k]).abs() <= SHOWN_TOLERANCE * depths[k])
+            self._splat_pixels.append(torch.nonzero(self.valid[k] & ~shown).view(-1))
+
+
+class MeshCaster:
+    """One probe's triangle mesh in a Mitsuba scene of its own (its BVH), ray cast from any origin through a
+    fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path)
+    and the corner colours' blend, in one Dr.Jit kernel."""
+
+    def __init__(self, vertices: torch.Tensor, triangles: np.ndarray, colours: torch.Tensor, sky: torch.Tensor,
+                 directions: torch.Tensor):
+        """vertices (p, 3) a probe's pixels' points, triangles (t, 3) indices into them, colours (p, 3) its
+        map, sky (p,) where it saw sky, directions (p, 3) the unit rays cast (the same pixels)."""
+        self.mi, self.dr = mi, dr = mitsuba()
+        self.scene = None
+        if len(triangles):
+            mesh = mi.Mesh("probe", len(vertices), len(triangles))
+            params = mi.traverse(mesh)
+            params["vertex_positions"] = mi.Float(vertices.float().numpy().ravel())
+            params["faces"] = mi.UInt32(np.ascontiguousarray(triangles, dtype=np.uint32).ravel())
+            params.update()
+            self.scene = mi.load_dict({"type": "scene", "mesh": mesh})
+        self.faces = mi.UInt32(np.ascontiguousarray(triangles, dtype=np.uint32).ravel())
+        self.colours = mi.Float(colours.float().numpy().ravel())
+        self.sky = mi.Bool(sky.numpy())
+        d = directions.numpy()
+        self.directions = mi.Vector3f(mi.Float(d[:, 0]), mi.Float(d[:, 1]), mi.Float(d[:, 2]))
+        self.sky_colour = dr.gather(mi.Color3f, self.colours, dr.arange(mi.UInt32, len(d)))
+        dr.eval(self.faces, self.colours, self.sky, self.directions, self.sky_colour)
+        self.count = len(d)
+
+    def cast(self, origin: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(covered (p,), depth (p,), colour (p, 3)) of the rays from `origin` (3,): where a ray hits the mesh,
+        the distance and the corners' colours blended; where it misses and the probe saw sky in that
+        direction, the sky's colour at infinity; elsewhere not covered."""
+        mi, dr = self.mi, self.dr
+        if self.scene is None:
+            depth, colour, covered = dr.full(mi.Float, math.inf, self.count), self.sky_colour, self.sky
+        else:
+            # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
+            ray = mi.Ray3f(dr.opaque(mi.Point3f, origin.tolist()), self.directions)
+            hit = self.scene.ray_intersect_preliminary(ray)
+            valid = hit.is_valid()
+            corners = [dr.gather(mi.UInt32, self.faces, hit.prim_index * 3 + c, valid) for c in range(3)]
+            u, v = hit.prim_uv.x, hit.prim_uv.y
+            blended = sum((dr.gather(mi.Color3f, self.colours, corner, valid) * weight
+                           for corner, weight in zip(corners, (1 - u - v, u, v))), mi.Color3f(0))
+            depth = dr.select(valid, hit.t, math.inf)
+            colour = dr.select(valid, blended, dr.select(self.sky, self.sky_colour, 0))
+            covered = valid | self.sky
+            dr.eval(depth, colour, covered)
+        return (torch.from_numpy(covered.numpy()), torch.from_numpy(depth.numpy()),
+                torch.from_numpy(dr.ravel(colour).numpy().reshape(-1, 3)))
 
 
 def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -141,123 +227,61 @@ def _latlong(vectors: torch.Tensor, height: int, width: int) -> tuple[torch.Tens
     return row.float(), col.float(), distance.float()
 
 
-def _rasterise(vertices, row, col, colour, triangles, edges, directions, height: int, width: int):
-    """Fragments (pixel index, depth, colour) of triangles (t, 3) over vertices (v, 3) relative to the query,
-    with their latlong coordinates (row, col) and edges (e1, e2): every pixel whose centre ray (`directions`, (h w, 3)) hits a
-    triangle, with the radial distance of the hit and the barycentric colour. A ray-triangle intersection per
-    candidate pixel, so large triangles are as exact as small ones; a triangle's candidates are the pixel box
-    of its vertices, widened in latitude for the bulge of its edges, and every column if it covers a pole."""
-    flat = triangles.reshape(-1)
-    r, c = row.index_select(0, flat).view(-1, 3), col.index_select(0, flat).view(-1, 3)
-    c = c[:, :1] + torch.remainder(c - c[:, :1] + width / 2, width) - width / 2  # unwrap across the seam
-    v0, (e1, e2) = vertices.index_select(0, triangles[:, 0]), edges
-    # great-circle edges bow toward the pole: tan(extreme latitude) = tan(vertex latitude) / cos(half the
-    # longitude span) bounds the rows an edge reaches. Only a triangle spanning half the longitudes or more
-    # can contain a pole (its vertices lie in no half-circle): those few are tested, and searched from the
-    # pole across every column.
-    half_span = (c.max(1).values - c.min(1).values) * (math.pi / width)
-    lat = math.pi / 2 - r * (math.pi / height)
-    reach = torch.cos(half_span).clamp(min=1e-6)
-    top = torch.atan(torch.tan(lat.max(1).values.clamp(min=0)) / reach).maximum(lat.max(1).values)
-    bottom = torch.atan(torch.tan(lat.min(1).values.clamp(max=0)) / reach).minimum(lat.min(1).values)
-    wide = torch.nonzero(half_span >= math.pi / 2).view(-1)
-    north, south = torch.zeros_like(half_span, dtype=torch.bool), torch.zeros_like(half_span, dtype=torch.bool)
-    if len(wide):
-        pole = [_hits(torch.tensor([0.0, sign, 0.0]).expand(len(wide), 3), v0[wide], e1[wide], e2[wide])[0]
-                for sign in (1.0, -1.0)]
-        # a wide triangle that contains neither pole lies near one (its edges bow toward it): search from
-        # that pole; only one straddling the equator is searched wholly
-        neither = ~(pole[0] | pole[1])
-        upper, lower = (lat[wide] > 0).all(1), (lat[wide] < 0).all(1)
-        north[wide] = pole[0] | (neither & ~lower)
-        south[wide] = pole[1] | (neither & ~upper)
-    lo = torch.where(north, 0.0, (math.pi / 2 - top) * (height / math.pi))
-    hi = torch.where(south, float(height), (math.pi / 2 - bottom) * (height / math.pi))
-    i0, i1 = torch.ceil(lo - 0.5).clamp(min=0), torch.floor(hi - 0.5).clamp(max=height - 1)
-    full = north | south
-    j0 = torch.where(full, 0.0, torch.ceil(c.min(1).values - 0.5))
-    j1 = torch.where(full, float(width - 1), torch.floor(c.max(1).values - 0.5))
-    rows, cols = (i1 - i0 + 1).long().clamp(min=0), (j1 - j0 + 1).long().clamp(min=0)
-    # every candidate (triangle, pixel of its box) at once: triangle ids repeated, offsets within the box
-    candidates = rows * cols
-    tri = torch.repeat_interleave(torch.arange(len(triangles)), candidates)
-    local = torch.arange(len(tri)) - torch.repeat_interleave(torch.cumsum(candidates, 0) - candidates, candidates)
-    box_cols = cols[tri]
-    pixel = ((i0[tri].long() + local // box_cols) * width
-             + torch.remainder(j0[tri].long() + local % box_cols, width))
-    hit, distance, u, v = _hits(directions.index_select(0, pixel), v0.index_select(0, tri),
-                                e1.index_select(0, tri), e2.index_select(0, tri))
-    found = torch.nonzero(hit).view(-1)
-    tri, pixel, u, v = (x.index_select(0, found) for x in (tri, pixel, u, v))
-    corners = colour.index_select(0, triangles.index_select(0, tri).view(-1)).view(-1, 3, 3)
-    weights = torch.stack([1 - u - v, u, v], -1)
-    return pixel, distance.index_select(0, found), torch.einsum("fv,fvc->fc", weights, corners)
+def _probe_view(geometry: ProbeGeometry, k: int, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(covered (p,), depth (p,), colour (p, 3)): probe k's nearest fragment in each of the query's pixels,
+    from its mesh's first hits and its sky (ProbeGeometry.cast), and the point splats of its surface pixels
+    the mesh does not show, behind them by SPLAT_STEPS pixel angles (surfaces too thin for a triangle)."""
+    covered, depth, colour = geometry.cast(k, query)
+    splats = geometry.splat_pixels(k)
+    if len(splats):
+        height, width = geometry.height, geometry.width
+        row, col, distance = _latlong((geometry.points[k].index_select(0, splats) - query).float(), height, width)
+        pixel = row.long().clamp(max=height - 1) * width + torch.remainder(col.floor().long(), width)
+        behind = distance * (1 + SPLAT_STEPS * math.pi / height)
+        depth = torch.minimum(depth, torch.full_like(depth, math.inf).scatter_reduce_(0, pixel, behind, "amin"))
+        winners = behind <= depth.index_select(0, pixel)  # splats in front of the mesh, or where it is missing
+        colour[pixel[winners]] = geometry.colours[k].index_select(0, splats[winners])
+        covered[pixel[winners]] = True
+    return covered, depth, colour
 
 
-def _hits(direction, v0, e1, e2, eps: float = 1e-6):
-    """Moller-Trumbore for rays from the origin: (hit, distance, u, v) of unit rays `direction` (f, 3)
-    against triangles v0 + u e1 + v e2. The edges are inclusive, so shared edges are not left uncovered."""
-    p = torch.linalg.cross(direction, e2)
-    det = (e1 * p).sum(-1)
-    safe = torch.where(det.abs() > 1e-20, det, torch.ones_like(det))
-    origin = -v0
-    u = (origin * p).sum(-1) / safe
-    q = torch.linalg.cross(origin, e1)
-    v = (direction * q).sum(-1) / safe
-    distance = (e2 * q).sum(-1) / safe
-    hit = (det.abs() > 1e-20) & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps) & (distance > 0)
-    return hit, distance, u, v
-
-
-def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position, idw: torch.Tensor) -> Warp:
-    """Reproject probes (indices into `geometry`, with their IDW weights) to `position` (x, y, z); `idw`
-    (h, w, 3) is their plain blend, the fill for holes. The query map has the probes' size."""
+def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position, plain: torch.Tensor) -> Warp:
+    """Reproject probes (indices into `geometry`, with their blend weights, >= 0 and summing to 1) to
+    `position` (x, y, z); `plain` (h, w, 3) is their plain blend, the fill for holes. The query map has the
+    probes' size. A probe of weight 0 contributes nothing, so it is not cast."""
     height, width = geometry.height, geometry.width
     count, pixels = len(probes), height * width
     query = torch.as_tensor(np.asarray(position, dtype=np.float64))
-    keys, depths, colours = [], [], []
-    for slot, k in enumerate(np.asarray(probes).tolist()):
-        valid, sky = geometry.surface_pixels[k], geometry.sky_pixels[k]
-        relative = (geometry.points[k] - query).float()
-        row, col, distance = _latlong(relative, height, width)
-        colour = geometry.colours[k]
-        triangles, *edges = geometry.mesh(k)
-        pixel, depth, radiance = _rasterise(relative, row, col, colour, triangles, edges,
-                                            geometry.directions, height, width)
-        # point splats of every surface pixel, behind the mesh; the sky where the probe saw it, at infinity
-        splat = (row.index_select(0, valid).long().clamp(max=height - 1) * width
-                 + torch.remainder(col.index_select(0, valid).floor().long(), width))
-        keys.append(slot * pixels + torch.cat([pixel, splat, sky]))
-        depths.append(torch.cat([depth, distance.index_select(0, valid) * (1 + SPLAT_STEPS * math.pi / height),
-                                 torch.full((len(sky),), math.inf)]))
-        colours.append(torch.cat([radiance, colour.index_select(0, valid), colour.index_select(0, sky)]))
-    key, depth, colour = torch.cat(keys), torch.cat(depths), torch.cat(colours)
-    zbuffer = torch.full((count * pixels,), math.inf).scatter_reduce_(0, key, depth, "amin")
-    nearest = torch.nonzero(depth <= zbuffer.index_select(0, key)).view(-1)
-    key, colour = key.index_select(0, nearest), colour.index_select(0, nearest)
-    hits = torch.bincount(key, minlength=count * pixels).float()
-    summed = torch.zeros(count * pixels, 3).index_add_(0, key, colour)
-    covered = hits > 0
-    warped = summed / hits.clamp(min=1)[:, None]
-    zbuffer, covered = zbuffer.view(count, pixels), covered.view(count, pixels)
-    near = torch.where(covered, zbuffer, torch.full_like(zbuffer, math.inf)).min(0).values
-    agrees = covered & (zbuffer <= near * (1 + AGREE_STEPS * math.pi / height))
-    blend = torch.as_tensor(np.asarray(weights, dtype=np.float32))[:, None] * agrees + 1e-9 * agrees
-    total = blend.sum(0)
-    hole = total == 0
-    mixed = (blend[..., None] * warped.view(count, pixels, 3)).sum(0) / total.clamp(min=1e-30)[:, None]
-    idw_flat = idw.reshape(pixels, 3)
-    result = torch.where(hole[:, None], idw_flat, mixed)
+    weight = torch.as_tensor(np.asarray(weights, dtype=np.float32))
+    covered = torch.zeros(count, pixels, dtype=torch.bool)
+    zbuffer = torch.full((count, pixels), math.inf)
+    warped = torch.zeros(count, pixels, 3)
+    for slot in range(count):
+        if weight[slot] > 0:
+            covered[slot], zbuffer[slot], warped[slot] = _probe_view(geometry, int(probes[slot]), query)
+    # probe j hides probe i's fragment when j's surface is nearer by more than AGREE_STEPS pixel angles (a
+    # hole of i is hidden by anything j covers), in proportion to j's confidence: its weight, faded below
+    # OCCLUSION_FADE
+    confidence = (weight / OCCLUSION_FADE).clamp(max=1)
+    nearer = zbuffer[None, :, :] * (1 + AGREE_STEPS * math.pi / height) < zbuffer[:, None, :]  # [i, j]: j before i
+    hides = covered[None, :, :] & (nearer | ~covered[:, None, :])
+    visibility = torch.prod(1 - confidence[None, :, None] * hides, dim=1)  # (count, pixels)
+    share = weight[:, None] * visibility
+    candidates = torch.where(covered[..., None], warped, plain.reshape(1, pixels, 3))
+    result = (share[..., None] * candidates).sum(0) / share.sum(0).clamp(min=1e-30)[:, None]
+    visible = covered & (share > 0)
+    near = torch.where(visible, zbuffer, torch.full_like(zbuffer, math.inf)).min(0).values
+    hole = ~covered.any(0)
     shape = (height, width)
-    return Warp(colours=warped.view(count, *shape, 3), agrees=agrees.view(count, *shape), depth=torch.where(hole, math.inf, near).view(shape),
-                hole=hole.view(shape), idw=idw_flat.view(*shape, 3), result=result.view(*shape, 3))
+    return Warp(colours=warped.view(count, *shape, 3), visibility=(visibility * covered).view(count, *shape),
+                depth=near.view(shape), hole=hole.view(shape), plain=plain.reshape(*shape, 3), result=result.view(*shape, 3))
 
 
 class Reprojection(HdrMethod):
     """The `reproject` method: the enclosing simplex's probes warped to the query (see the module)."""
 
     name = REPROJECT
-    variant = "torch fp32"
+    variant = "Mitsuba ray casting + torch fp32"
 
     def __init__(self, geometry: ProbeGeometry, triangulation: Triangulation, inputs_label: str = "captured probes"):
         self.geometry, self.triangulation, self.inputs_label = geometry, triangulation, inputs_label
@@ -281,15 +305,16 @@ class Reprojection(HdrMethod):
                    triangulation)
 
     def prepare(self, position) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(probe indices, IDW weights, position): the probes of the simplex around the query."""
+        """(probe indices, barycentric weights, position): the probes of the simplex around the query (the
+        closest simplex outside the probes' hull), weighted by weights that vanish at its edges."""
         position = np.asarray(position, dtype=np.float64)
-        probes, weights = self.triangulation.idw(self.triangulation.coordinates(position))
-        return probes, weights, position
+        probes, weights = self.triangulation.locate(self.triangulation.coordinates(position))
+        return probes, np.clip(weights, 0, None) / np.clip(weights, 0, None).sum(), position
 
     def warp(self, prepared) -> Warp:
         probes, weights, position = prepared
-        idw = torch.tensordot(torch.as_tensor(weights, dtype=torch.float32), self.probe_maps[probes], dims=1)
-        return warp(self.geometry, probes, weights, position, idw)
+        plain = torch.tensordot(torch.as_tensor(weights, dtype=torch.float32), self.probe_maps[probes], dims=1)
+        return warp(self.geometry, probes, weights, position, plain)
 
     def run(self, prepared) -> np.ndarray:
         return self.warp(prepared).result.numpy()
@@ -302,14 +327,14 @@ def feature_channels(probes: int) -> int:
 
 def features(warped: Warp, exposure: float, encoding: str) -> np.ndarray:
     """What CNN3 sees of one warp, (feature_channels(k), h, w) in [0, 1] for k probes: the reprojected map,
-    the IDW map and each probe's warped map in the training encoding (3 + 3 + 3k), whether each probe agrees
-    with the nearest surface (k), the hole mask (1) and the nearest surface's nearness 1 / (1 + depth in
-    metres) (1; 0 for sky and holes)."""
+    the plain blend and each probe's warped map weighted by its visibility, in the training encoding
+    (3 + 3 + 3k), each probe's visibility (k), the hole mask (1) and the nearest surface's nearness
+    1 / (1 + depth in metres) (1; 0 for sky and holes)."""
     def unit(hdr: torch.Tensor) -> np.ndarray:
         return to_unit(encode(hdr.numpy(), exposure, encoding), encoding)
 
-    maps = [unit(warped.result), unit(warped.idw)] + [unit(c) * a.numpy()[None] for c, a in
-                                                      zip(warped.colours, warped.agrees)]
-    masks = [warped.agrees.float().numpy(), warped.hole.float().numpy()[None],
+    maps = [unit(warped.result), unit(warped.plain)] + [unit(c) * v.numpy()[None] for c, v in
+                                                        zip(warped.colours, warped.visibility)]
+    masks = [warped.visibility.numpy(), warped.hole.float().numpy()[None],
              (1 / (1 + warped.depth)).numpy()[None]]
     return np.concatenate(maps + masks).astype(np.float32)
