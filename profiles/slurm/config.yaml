@@ -45,6 +45,7 @@ set-resources:
   tradeoff:             {mem_mb: 2000, runtime: 15}
   figure_smoothness:    {mem_mb: 2000, runtime: 15}
   export_onnx:          {mem_mb: 8000, runtime: 60}
+  export_probe_meshes:  {mem_mb: 8000, runtime: 60}
   quantize_int8:        {mem_mb: 16000, runtime: 120}  # calibrated on every training position
   prefilter_points:     {mem_mb: 8000, runtime: 120}
   evaluate_compression: {mem_mb: 16000, runtime: 480}  # ONNX Runtime and torch on the CPU, against IDW
