@@ -165,6 +165,12 @@ def test_engine_outputs(mini_results):
         for model in ("cnn1", "cnn2"):
             assert (mini_results / scene / "models" / f"{model}_int8.onnx").is_file()
         assert len(list((mini_results / scene / "prefiltered").glob("*/*.cube.exr"))) == 7 * 4
+        meshes = json.loads((mini_results / scene / "models" / "probe_meshes" / "reprojection.json").read_text())
+        assert len(list((mini_results / scene / "models" / "probe_meshes").glob("*.ply"))) == len(meshes["probes"])
+        check = json.loads((mini_results / scene / "models" / "probe_meshes.json").read_text())
+        assert check["files"] == PROBES[scene] == len(meshes["probes"])
+        assert len(check["probes"]) == (4 if scene == "courtyard" else 3)  # the probes of the simplex checked
+        assert all(row["shared_coverage"] >= 0.99 for row in check["probes"])
 
 
 @pytest.mark.smoke
@@ -173,6 +179,8 @@ def test_timing_and_tradeoff_tables(mini_results):
     assert {"total_ms", "predict_ms", "device", "threads", "batch_size", "map_size"} <= set(timing.columns)
     assert timing["device"].str.startswith("cpu: ").all()
     assert set(timing["map_size"]) == {"64x32", "128x64"}  # the trained size and the full-size twins
+    full = timing[timing["map_size"] == "128x64"]
+    assert {"reproject", "cnn3"} <= set(full["method"])  # speed.full_size_depth_methods: true by default
     tradeoff = pd.read_csv(mini_results / "tables" / "tradeoff.csv")
     # every method of every scene, the one variant and 4 compressed variants of CNN1 and CNN2
     assert len(tradeoff) == N * len(METHODS) + 1 + N * 2 * 4
