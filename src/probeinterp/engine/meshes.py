@@ -18,7 +18,7 @@ import torch
 
 from ..core.atomic import atomic_path, write_text
 from ..core.panorama import DEPTH_CONVENTION, pixel_directions, read_exr
-from ..methods.reproject import AGREE_STEPS, OCCLUSION_FADE, SPLAT_STEPS, ProbeGeometry, Reprojection
+from ..methods.reproject import AGREE_STEPS, EDGE_FADE, OCCLUSION_FADE, SPLAT_STEPS, ProbeGeometry, Reprojection
 from ..scene.backend import mitsuba
 
 MESH_FORMAT = ("binary PLY: float32 x y z world-space positions (Mitsuba's world, y up, metres); vertex_color "
@@ -38,12 +38,14 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
     """How `reproject` turns the simplex's per-probe views into one map, for an engine."""
     h = geometry.height
     return {
-        "weights": "barycentric coordinates of the query in the enclosing Delaunay simplex (the closest one "
-                   "outside the probes' hull): w_i >= 0, sum 1; a probe of weight 0 is not rendered",
+        "weights": "the paper's IDW weights over the enclosing Delaunay simplex (the closest one outside the "
+                   "probes' hull), each times min(1, b_i / " f"{EDGE_FADE}" "), b_i the query's barycentric "
+                   "coordinate, then normalised to sum 1; a probe of weight 0 is not rendered",
         "per_probe": "rasterise probe i's mesh from the query: its nearest surface per pixel (depth d_i, "
-                     "interpolated vertex colour c_i); where the mesh misses, a surface pixel the mesh does not "
-                     f"show (a one-pixel-wide object) is drawn as a point {SPLAT_STEPS} pixel angles behind its "
-                     "distance, and where the probe saw sky (no vertex) its own map's colour is at infinity",
+                     "interpolated vertex colour c_i); the vertices on the mesh's border, and those its own "
+                     f"probe does not see it show (one-pixel-wide objects), are also drawn as one-pixel points "
+                     f"{SPLAT_STEPS} pixel angles behind their distance; where the probe saw sky (no vertex) "
+                     "its own map's colour is at infinity",
         "occlusion": f"probe j hides probe i's pixel when d_j (1 + {AGREE_STEPS} pi / H) < d_i, H = {h} map "
                      "rows (or when i covers nothing there), with strength min(1, w_j / "
                      f"{OCCLUSION_FADE}); visibility_i = prod over j of (1 - strength_j hides_ij)",

@@ -9,10 +9,11 @@ from the hit triangle's corners. A point-splat layer underneath keeps surfaces t
 (a column one pixel wide), and each probe's sky (rays that escaped) stays in its direction, infinitely far.
 Each probe's nearest fragment per pixel is its view of the query's pixel.
 
-Across probes, the nearest surface occludes the others in proportion to its probe's confidence, and each
-probe is weighted by the query's barycentric coordinates in the simplex (`blend`): both go to zero before
-the query leaves the simplex, so no probe, and no surface only it sees, pops in or out at an edge. Pixels no
-probe saw (disocclusions) are holes, filled from the plain barycentric blend of the probes.
+Across probes, each is weighted by the paper's inverse-distance weight faded to zero as the query nears the
+simplex's edge opposite it (`blend_weights`), and the nearest surface occludes the others in proportion to
+its probe's weight: both go to zero before the query leaves the simplex, so no probe, and no surface only it
+sees, pops in or out at an edge. Pixels no probe saw (disocclusions) are holes, filled from the plain blend
+of the probes with the same weights.
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from ..core.encoding import encode, to_unit
 from ..core.names import REPROJECT
 from ..core.panorama import pixel_directions, read_exr, read_geometry
 from ..scene.backend import mitsuba
-from ..scene.triangulation import Triangulation
+from ..scene.triangulation import Triangulation, idw_weights
 from .protocol import HdrMethod
 
 # Two neighbouring pixels lie on one surface when their depths differ by at most this many pixel angles
@@ -49,6 +50,10 @@ AGREE_STEPS = 2.0
 # A probe's mesh shows one of its pixels when the pixel's own ray hits the mesh within this relative distance
 # of the pixel's depth (float32 casting); the pixels it does not show keep a point splat.
 SHOWN_TOLERANCE = 1e-4
+# A probe's inverse-distance weight fades linearly to zero as its barycentric coordinate goes from this to 0
+# (the query nears the simplex's edge opposite it): narrow enough to keep the IDW blend's accuracy inside the
+# simplex (held-out MSE within 3 % of unfaded IDW weights in every default scene), wide enough to be smooth.
+EDGE_FADE = 0.05
 # A probe whose blend weight is below this fades its surfaces' occlusion of the other probes' out linearly
 # (at this weight and above it occludes fully): near a simplex's edge, where its weight goes to zero, what
 # only it sees fades out instead of vanishing at the edge.
@@ -115,9 +120,10 @@ class ProbeGeometry:
         return self._casters[k].cast(query - self.origin)
 
     def splat_pixels(self, k: int) -> torch.Tensor:
-        """Probe k's surface pixels that its own mesh does not show from the probe itself (a column one pixel
-        wide, a point at the mesh's border): what only splats can show. Elsewhere the mesh covers the
-        splat's pixel in front of it from any query."""
+        """Probe k's surface pixels that keep a point splat: those its own mesh does not show from the probe
+        itself (a column one pixel wide) and those on the mesh's border (fewer than the six triangles of an
+        inner vertex), whose splats fill the cracks a broken surface opens from other viewpoints. Inside
+        the mesh a splat would always lie behind it."""
         self._build()
         return self._splat_pixels[k]
 
@@ -128,12 +134,14 @@ class ProbeGeometry:
         self._casters, self._splat_pixels = [], []
         depths = torch.from_numpy(self.depths)
         for k in range(len(self.positions)):
-            caster = MeshCaster(self.points[k] - self.origin, self.triangles(k), self.colours[k], ~self.valid[k],
+            triangles = self.triangles(k)
+            caster = MeshCaster(self.points[k] - self.origin, triangles, self.colours[k], ~self.valid[k],
                                 self.directions)
             self._casters.append(caster)
             _, own, _ = caster.cast(self.positions[k] - self.origin)  # also compiles the probe's kernel
             shown = torch.isfinite(own) & ((own - depths[k]).abs() <= SHOWN_TOLERANCE * depths[k])
-            self._splat_pixels.append(torch.nonzero(self.valid[k] & ~shown).view(-1))
+            inside = torch.from_numpy(np.bincount(triangles.reshape(-1), minlength=len(own)) == 6)
+            self._splat_pixels.append(torch.nonzero(self.valid[k] & ~(shown & inside)).view(-1))
 
 
 class MeshCaster:
@@ -305,11 +313,12 @@ class Reprojection(HdrMethod):
                    triangulation)
 
     def prepare(self, position) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(probe indices, barycentric weights, position): the probes of the simplex around the query (the
-        closest simplex outside the probes' hull), weighted by weights that vanish at its edges."""
+        """(probe indices, blend_weights, position): the probes of the simplex around the query (the closest
+        simplex outside the probes' hull)."""
         position = np.asarray(position, dtype=np.float64)
-        probes, weights = self.triangulation.locate(self.triangulation.coordinates(position))
-        return probes, np.clip(weights, 0, None) / np.clip(weights, 0, None).sum(), position
+        coords = self.triangulation.coordinates(position)
+        probes, barycentric = self.triangulation.locate(coords)
+        return probes, blend_weights(idw_weights(self.triangulation.positions[probes], coords), barycentric), position
 
     def warp(self, prepared) -> Warp:
         probes, weights, position = prepared
@@ -318,6 +327,14 @@ class Reprojection(HdrMethod):
 
     def run(self, prepared) -> np.ndarray:
         return self.warp(prepared).result.numpy()
+
+
+def blend_weights(idw: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    """The probes' weights: their IDW weights, each faded linearly to zero as its barycentric coordinate
+    falls below EDGE_FADE, normalised to sum 1. At an edge the probe opposite it has weight 0, and the
+    others' weights are the same from the simplices on both sides, so the blend is continuous there."""
+    faded = idw * np.clip(np.asarray(barycentric) / EDGE_FADE, 0, 1)
+    return faded / faded.sum()
 
 
 def feature_channels(probes: int) -> int:
