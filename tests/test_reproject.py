@@ -213,3 +213,16 @@ def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path)
     report = check_probe_meshes(method, tmp_path, [0.3, 1.2, -0.4])
     for row in report["probes"]:
         assert row["shared_coverage"] > 0.99 and row["relative_difference"] < 1e-3, row
+
+
+def test_the_warp_benchmark_times_reproject_beside_idw_on_a_scenes_probes(tmp_path):
+    from probeinterp.evaluation.bench import warp_times
+
+    (tmp_path / "room" / "probes").mkdir(parents=True)
+    for name, position in zip("abc", PROBES):
+        rgb, depth, normals = cast(position, [ROOM], height=32)
+        write_exr(tmp_path / "room" / "probes" / f"{name}.exr", rgb, position, depth, normals)
+    Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]])).to_json(tmp_path / "room" / "triangulation.json")
+    rows = warp_times(tmp_path / "room", [32, 64], repeats=2)
+    assert [row["map_size"] for row in rows] == ["64x32", "128x64"]
+    assert all(row["reproject_ms"] > 0 and row["idw_ms"] > 0 and row["reproject_vs_idw"] > 0 for row in rows)

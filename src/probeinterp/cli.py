@@ -4,6 +4,7 @@
     probeinterp predict results/building --at -128 6 128 --out map.exr --roughness 0 0.25 0.5 1 --cubemap
     probeinterp bench-train --height 64 --width 32
     probeinterp bench-infer results/*/models/cnn1.pt --height 256
+    probeinterp bench-warp results/corridor --height 64 256
 """
 from __future__ import annotations
 
@@ -80,6 +81,9 @@ def main(argv: list[str] | None = None) -> int:
     i = commands.add_parser("bench-infer", help="CNN inference: torch eager, optimised, ONNX Runtime", add_help=False)
     i.set_defaults(run=lambda a: bench.inference_main(a.rest) or 0)
     i.add_argument("rest", nargs=argparse.REMAINDER)
+    w = commands.add_parser("bench-warp", help="reproject against IDW and CNN1 on a scene's probes", add_help=False)
+    w.set_defaults(run=lambda a: bench.warp_main(a.rest) or 0)
+    w.add_argument("rest", nargs=argparse.REMAINDER)
     args = parser.parse_args(argv)
     return args.run(args)
 

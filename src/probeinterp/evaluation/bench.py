@@ -1,5 +1,6 @@
-"""Benchmarks that print numbers: training throughput of the CNNs under the options that might help, and
-inference of a trained model in torch and ONNX Runtime.
+"""Benchmarks that print numbers: training throughput of the CNNs under the options that might help,
+inference of a trained model in torch and ONNX Runtime, and the depth-aware warp against the IDW blend and
+CNN1 on a scene's captured probes (`probeinterp bench-warp results/<scene> --height 64 256`).
 
 Run: `python -m probeinterp.evaluation.bench --height 64 --width 32 --batch 8 16 32 --threads 1 2` (ratios
 within one run are what to compare on a shared machine; absolute times vary).
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import torch
 from torch import nn
@@ -138,3 +140,47 @@ def inference_main(argv: list[str] | None = None) -> None:
         base = times["torch fp32 eager"]
         print(f"{path} at {2 * args.height}x{args.height}, {args.threads} threads: " +
               ", ".join(f"{name} {ms:.1f} ms (x{base / ms:.2f})" for name, ms in times.items()))
+
+
+def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[dict]:
+    """Total ms a call (input preparation to LDR image, evaluation.timing.time_method) of `reproject`, the
+    IDW blend and, where the scene has a trained models/cnn1.pt, the optimised CNN1, at each map height
+    (timing twins away from the captured size), along a path through every simplex's centroid; with the
+    ratios to IDW and CNN1 timed in the same call."""
+    from ..methods.cnn import CNNMethod
+    from ..methods.probes import ProbeBlend
+    from ..methods.reproject import Reprojection
+    from ..scene.triangulation import Triangulation
+    from .timing import time_method, timing_twin
+
+    scene_dir = Path(scene_dir)
+    triangulation = Triangulation.from_json(scene_dir / "triangulation.json")
+    path = triangulation.world(triangulation.positions[triangulation.simplices].mean(axis=1))
+    methods = {"idw": ProbeBlend.from_files("idw", scene_dir / "probes", triangulation),
+               "reproject": Reprojection.from_files(scene_dir / "probes", triangulation)}
+    if (scene_dir / "models" / "cnn1.pt").is_file():
+        methods["cnn1"] = CNNMethod.load(scene_dir / "models" / "cnn1.pt", fast=True)
+    exposure = methods["cnn1"].exposure if "cnn1" in methods else 0.0  # every method's LDR conversion at CNN1's
+    rows = []
+    for height in heights:
+        times = {}
+        for name, method in methods.items():
+            timed = method if method.map_height == height else timing_twin(method, height)
+            times[name] = time_method(timed, path, repeats, exposure)["total_ms"]
+        rows.append({"scene": scene_dir.name, "map_size": f"{2 * height}x{height}", **{f"{k}_ms": v for k, v in times.items()},
+                     "reproject_vs_idw": times["reproject"] / times["idw"],
+                     **({"reproject_vs_cnn1": times["reproject"] / times["cnn1"]} if "cnn1" in times else {})})
+    return rows
+
+
+def warp_main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="reproject against the IDW blend and CNN1, ms a call")
+    parser.add_argument("scenes", nargs="+", help="scene results folders (with probes/ and triangulation.json)")
+    parser.add_argument("--height", type=int, nargs="+", default=[64, 256], help="map heights")
+    parser.add_argument("--repeats", type=int, default=12)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    for scene in args.scenes:
+        for row in warp_times(scene, args.height, args.repeats):
+            print(", ".join(f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()), flush=True)
