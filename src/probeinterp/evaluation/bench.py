@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from ..core.device import device_name, has_bf16_units
-from ..core.names import MODELS
+from ..core.names import IDW, MODELS, REPROJECT
 from ..methods.networks import parameter_count
 from ..methods.registry import build_model, model_entry
 
@@ -156,11 +156,12 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
     scene_dir = Path(scene_dir)
     triangulation = Triangulation.from_json(scene_dir / "triangulation.json")
     path = triangulation.world(triangulation.positions[triangulation.simplices].mean(axis=1))
-    methods = {"idw": ProbeBlend.from_files("idw", scene_dir / "probes", triangulation),
-               "reproject": Reprojection.from_files(scene_dir / "probes", triangulation)}
-    if (scene_dir / "models" / "cnn1.pt").is_file():
-        methods["cnn1"] = CNNMethod.load(scene_dir / "models" / "cnn1.pt", fast=True)
-    exposure = methods["cnn1"].exposure if "cnn1" in methods else 0.0  # every method's LDR conversion at CNN1's
+    methods = {IDW: ProbeBlend.from_files(IDW, scene_dir / "probes", triangulation),
+               REPROJECT: Reprojection.from_files(scene_dir / "probes", triangulation)}
+    cnn = MODELS[0]  # CNN1, the paper's fastest network: what the warp is measured against
+    if (scene_dir / "models" / f"{cnn}.pt").is_file():
+        methods[cnn] = CNNMethod.load(scene_dir / "models" / f"{cnn}.pt", fast=True)
+    exposure = methods[cnn].exposure if cnn in methods else 0.0  # every method's LDR conversion at the CNN's
     rows = []
     for height in heights:
         times = {}
@@ -168,8 +169,8 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
             timed = method if method.map_height == height else timing_twin(method, height)
             times[name] = time_method(timed, path, repeats, exposure)["total_ms"]
         rows.append({"scene": scene_dir.name, "map_size": f"{2 * height}x{height}", **{f"{k}_ms": v for k, v in times.items()},
-                     "reproject_vs_idw": times["reproject"] / times["idw"],
-                     **({"reproject_vs_cnn1": times["reproject"] / times["cnn1"]} if "cnn1" in times else {})})
+                     "reproject_vs_idw": times[REPROJECT] / times[IDW],
+                     **({f"reproject_vs_{cnn}": times[REPROJECT] / times[cnn]} if cnn in times else {})})
     return rows
 
 
