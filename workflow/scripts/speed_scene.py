@@ -28,8 +28,8 @@ with logged(snakemake.log[0]):
     path = loop_path(points, speed["loop_frames"])
 
     full_size_skip = () if speed["full_size_depth_methods"] else DEPTH_AWARE
-    timing = timing_rows(scene.name, [*plain.values(), *fast.values()], path, scene.exposure, speed["repeats"], speed["full_size_height"],
-                         speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"))
+    timing = timing_rows(scene.name, [*plain.values(), *fast.values()], path, scene.exposure, speed["repeats"],
+                         speed["full_size_height"], speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"))
     write_layout_table(pd.DataFrame(timing), "timing", snakemake.output.timing, per_scene=True)
 
     renderer = PanoramaRenderer(scene, render["height"], render["spp"], render["max_depth"], snakemake.threads)

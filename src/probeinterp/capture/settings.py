@@ -4,8 +4,6 @@ from __future__ import annotations
 from ..scene.config import scene_config
 
 EVALUATION_SETS = ("points", "heldout")  # rendered twice: the ground truth and an independent repeat
-
-
 REPEAT_SUFFIX = "-repeat"
 
 

@@ -18,7 +18,8 @@ import torch
 
 from ..core.atomic import atomic_path, write_text
 from ..core.panorama import DEPTH_CONVENTION, pixel_directions, read_exr
-from ..methods.reproject import AGREE_STEPS, EDGE_FADE, OCCLUSION_FADE, SPLAT_STEPS, ProbeGeometry, Reprojection
+from ..methods.reproject import (AGREE_STEPS, EDGE_FADE, OCCLUSION_FADE, SPLAT_STEPS, ProbeGeometry, Reprojection,
+                                 mitsuba_mesh)
 from ..scene.backend import mitsuba
 
 MESH_FORMAT = ("binary PLY: float32 x y z world-space positions (Mitsuba's world, y up, metres); vertex_color "
@@ -55,13 +56,7 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
 
 
 def _mesh(mi, geometry: ProbeGeometry, k: int):
-    triangles = geometry.triangles(k)
-    points = geometry.points[k].numpy().astype(np.float32)
-    mesh = mi.Mesh(f"probe{k}", len(points), len(triangles))
-    params = mi.traverse(mesh)
-    params["vertex_positions"] = mi.Float(points.ravel())
-    params["faces"] = mi.UInt32(triangles.astype(np.uint32).ravel())
-    params.update()
+    mesh = mitsuba_mesh(mi, geometry.points[k].numpy(), geometry.triangles(k), f"probe{k}")
     mesh.add_attribute("vertex_color", 3, mi.Float(geometry.colours[k].numpy().ravel()))
     return mesh
 
@@ -108,7 +103,7 @@ def check_probe_meshes(reprojection: Reprojection, out_dir: str | Path, position
     method's warp of that probe (its mesh's first hits, splats and sky aside). Raises MeshExportError beyond
     MAX_RELATIVE_DIFFERENCE or below MIN_SHARED_COVERAGE; returns the measured differences."""
     geometry = reprojection.geometry
-    probes, weights, position = reprojection.prepare(position)
+    probes, _, position = reprojection.prepare(position)
     query = torch.as_tensor(np.asarray(position, dtype=np.float64))
     mesh_views = [geometry.cast(int(k), query)[1:] for k in probes]  # (depth, colour); +inf depth: no hit
     paths = [Path(out_dir) / f"{reprojection.triangulation.ids[int(k)]}.ply" for k in probes]
@@ -119,8 +114,9 @@ def check_probe_meshes(reprojection: Reprojection, out_dir: str | Path, position
         theirs = np.isfinite(render).all(axis=-1).reshape(-1)
         both = ours & theirs
         shared = both.sum() / max(1, (ours | theirs).sum())
-        diff = np.abs(colour.numpy()[both] - render.reshape(-1, 3)[both]).mean() if both.any() else 0.0
-        scale = max(float(colour.numpy()[both].mean()) if both.any() else 1.0, 1e-6)
+        warped = colour.numpy()[both]
+        diff = np.abs(warped - render.reshape(-1, 3)[both]).mean() if both.any() else 0.0
+        scale = max(float(warped.mean()) if both.any() else 1.0, 1e-6)
         rows.append({"probe": path.stem, "pixels": int(both.sum()), "shared_coverage": float(shared),
                      "mean_abs_difference": float(diff), "relative_difference": float(diff / scale)})
         if shared < MIN_SHARED_COVERAGE or diff / scale > MAX_RELATIVE_DIFFERENCE:

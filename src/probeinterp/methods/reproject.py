@@ -45,8 +45,6 @@ SPLAT_STEPS = 2.0
 # surface and are blended: a probe's mesh is a chord of the true surface, off by up to about a pixel angle
 # across a concave corner, so the tolerance scales with the map's resolution.
 AGREE_STEPS = 2.0
-
-
 # A probe's mesh shows one of its pixels when the pixel's own ray hits the mesh within this relative distance
 # of the pixel's depth (float32 casting); the pixels it does not show keep a point splat.
 SHOWN_TOLERANCE = 1e-4
@@ -99,19 +97,21 @@ class ProbeGeometry:
         points = np.asarray(positions, dtype=np.float64)[:, None] + np.where(np.isfinite(depths), depths, 0)[..., None] * directions
         self.points = torch.from_numpy(points)  # float64: points 1 km from the origin keep millimetres
         self.colours = torch.from_numpy(np.ascontiguousarray(maps, dtype=np.float32).reshape(n, h * w, 3))
-        self.surface_pixels = [torch.nonzero(v).view(-1) for v in self.valid]
-        self.sky_pixels = [torch.nonzero(~v).view(-1) for v in self.valid]
         # the meshes are cast in float32 relative to the probes' centre: millimetres a kilometre away
         self.origin = self.positions.mean(dim=0)
         self._casters: list | None = None
         self._splat_pixels: list[torch.Tensor] = []
+        self._triangles: dict[int, np.ndarray] = {}
 
     def triangles(self, k: int) -> np.ndarray:
-        """Probe k's mesh: triangles (t, 3) of flat pixel indices (mesh_triangles)."""
-        h, w = self.height, self.width
-        return mesh_triangles(self.positions[k].numpy(), self.points[k].numpy().reshape(h, w, 3),
-                              self.depths[k].reshape(h, w).astype(np.float64),
-                              self.normals[k].reshape(h, w, 3).astype(np.float64))
+        """Probe k's mesh: triangles (t, 3) of flat pixel indices (mesh_triangles), made once: the casters
+        and the mesh export both use them."""
+        if k not in self._triangles:
+            h, w = self.height, self.width
+            self._triangles[k] = mesh_triangles(self.positions[k].numpy(), self.points[k].numpy().reshape(h, w, 3),
+                                                self.depths[k].reshape(h, w).astype(np.float64),
+                                                self.normals[k].reshape(h, w, 3).astype(np.float64))
+        return self._triangles[k]
 
     def cast(self, k: int, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
@@ -154,15 +154,11 @@ class MeshCaster:
         """vertices (p, 3) a probe's pixels' points, triangles (t, 3) indices into them, colours (p, 3) its
         map, sky (p,) where it saw sky, directions (p, 3) the unit rays cast (the same pixels)."""
         self.mi, self.dr = mi, dr = mitsuba()
-        self.scene = None
+        self.scene, self.faces = None, mi.UInt32()
         if len(triangles):
-            mesh = mi.Mesh("probe", len(vertices), len(triangles))
-            params = mi.traverse(mesh)
-            params["vertex_positions"] = mi.Float(vertices.float().numpy().ravel())
-            params["faces"] = mi.UInt32(np.ascontiguousarray(triangles, dtype=np.uint32).ravel())
-            params.update()
+            mesh = mitsuba_mesh(mi, vertices.numpy(), triangles)
             self.scene = mi.load_dict({"type": "scene", "mesh": mesh})
-        self.faces = mi.UInt32(np.ascontiguousarray(triangles, dtype=np.uint32).ravel())
+            self.faces = mi.traverse(mesh)["faces"]  # the mesh's own index buffer, for the colour gather
         self.colours = mi.Float(colours.float().numpy().ravel())
         self.sky = mi.Bool(sky.numpy())
         d = directions.numpy()
@@ -193,6 +189,16 @@ class MeshCaster:
             dr.eval(depth, colour, covered)
         return (torch.from_numpy(covered.numpy()), torch.from_numpy(depth.numpy()),
                 torch.from_numpy(dr.ravel(colour).numpy().reshape(-1, 3)))
+
+
+def mitsuba_mesh(mi, vertices: np.ndarray, triangles: np.ndarray, name: str = "probe"):
+    """A Mitsuba mesh of vertices (v, 3) (stored as float32) and triangles (t, 3) of indices into them."""
+    mesh = mi.Mesh(name, len(vertices), len(triangles))
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(np.ascontiguousarray(vertices, dtype=np.float32).ravel())
+    params["faces"] = mi.UInt32(np.ascontiguousarray(triangles, dtype=np.uint32).ravel())
+    params.update()
+    return mesh
 
 
 def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, normals: np.ndarray) -> np.ndarray:
