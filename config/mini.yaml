@@ -13,7 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
   cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
-  cnn3: {width: 4, batch_size: 8, epochs: 2, lr: 0.002, gradient_weight: 0.5}
+  cnn3: {width: 4, batch_size: 8, epochs: 2, lr: 0.002, loss: mse+gradient, loss_weight: 0.5}
 compression: {variants: [int8, pruned], pruning: {epochs: 1}}  # CI covers both compressed variants
 engine: {roughness: [0.0, 0.5, 1.0], samples: 16}
 evaluation: {bootstrap_samples: 200}

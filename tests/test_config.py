@@ -37,7 +37,7 @@ def test_paper_config_has_paper_scale():
 def test_unknown_config_key_is_named():
     config = read_yaml(REPO / "config" / "mini.yaml")
     config["training"]["cnn1"]["widht"] = 8
-    with pytest.raises(ConfigError, match=r"training.cnn1: Additional properties .*'widht'"):
+    with pytest.raises(ConfigError, match=r"training.cnn1: Unevaluated properties .*'widht'"):
         validate_config(config, "mini.yaml")
 
 

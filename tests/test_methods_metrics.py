@@ -265,3 +265,17 @@ def test_a_timing_cap_stops_a_slow_method_early_but_never_below_the_minimum(blen
     capped = time_method(Slow(), positions, 200, 0.0, max_seconds=0.05)
     assert MIN_TIMED_REPEATS < capped["repeats"] < 200 and capped["total_ms"] >= 2.0
     assert time_method(blends["idw"], positions, 7, 0.0, max_seconds=10.0)["repeats"] == 7
+
+
+def test_sharpness_is_one_for_the_truth_below_one_for_a_blur_and_zero_for_a_uniform_map():
+    from scipy.ndimage import uniform_filter
+
+    from probeinterp.evaluation.metrics import sharpness
+    rng = np.random.default_rng(0)
+    truth = rng.integers(0, 256, (32, 64, 3)).astype(np.uint8)
+    blurred = uniform_filter(truth.astype(np.float64), size=(5, 5, 1)).round().astype(np.uint8)
+    assert sharpness(truth, truth) == 1.0
+    assert 0 < sharpness(truth, blurred) < 0.5
+    assert sharpness(truth, np.full_like(truth, 128)) == 0.0
+    assert np.isnan(sharpness(np.full_like(truth, 255), truth))  # no detail to compare with
+    assert sharpness(blurred, truth) > 1  # noisier than its reference

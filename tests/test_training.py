@@ -1,4 +1,5 @@
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -206,7 +207,7 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
         triangulation = Triangulation(data["probe_ids"].tolist(), data["probe_positions"], data["probe_simplices"])
     summary = pack_reprojected(dataset, tmp_path / "probes", triangulation, tmp_path / "warps.npz")
     assert summary["samples"] == 25 and summary["channels"] == feature_channels(3)
-    train("cnn3", dataset, tmp_path / "cnn3.pt", width=4, batch_size=5, epochs=30, lr=2e-3, gradient_weight=0.5,
+    train("cnn3", dataset, tmp_path / "cnn3.pt", width=4, batch_size=5, epochs=30, lr=2e-3, loss="mse+gradient", loss_weight=0.5,
           reprojected_path=tmp_path / "warps.npz", threads=1, history_path=tmp_path / "h.csv", progress=False)
     history = np.loadtxt(tmp_path / "h.csv", delimiter=",", skiprows=1)
     assert history[-1, 1] < 0.8 * history[0, 1]
@@ -240,3 +241,81 @@ def test_cnn2_encoding_each_probe_of_a_batch_once_gives_the_same_maps_and_gradie
     torch.testing.assert_close(shared, plain, rtol=1e-5, atol=1e-6)
     for a, p in zip(shared_grads, model.parameters()):
         torch.testing.assert_close(a, p.grad, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("stages", [3, 5])
+def test_fewer_stages_give_a_finer_base_grid_and_the_same_map_size(stages):
+    cnn1 = build_model("cnn1", 64, width=8, fc_out=128 * 2 ** (2 * (5 - stages)) // 4, stages=stages)
+    assert cnn1.base[1:] == (64 // 2**stages, 128 // 2**stages)
+    assert cnn1(torch.zeros(2, 2)).shape == (2, 3, 64, 128)
+    cnn2 = build_model("cnn2", 64, width=8, fc_out=cnn1.base[1] * cnn1.base[2] * 2, stages=stages)
+    assert sum(isinstance(m, torch.nn.MaxPool2d) for m in cnn2.encoder) == stages
+    assert cnn2(torch.rand(2, 3, 3, 64, 128), torch.full((2, 3), 1 / 3)).shape == (2, 3, 64, 128)
+
+
+def test_stages_beyond_the_papers_or_a_map_too_small_are_named():
+    with pytest.raises(ValueError, match="stages 6 must be within 1..5"):
+        build_model("cnn1", 64, width=8, fc_out=64, stages=6)
+    with pytest.raises(ValueError, match="map height 48 must be a multiple of 32"):
+        build_model("cnn2", 48, width=8, fc_out=64, stages=5)
+    with pytest.raises(ValueError, match="cnn1 has no option residual"):
+        build_model("cnn1", 32, width=8, fc_out=64, residual=True)
+
+
+def test_a_residual_cnn2_starts_as_the_idw_blend_of_its_probes_and_keeps_its_detail():
+    model = build_model("cnn2", 32, width=8, fc_out=64, residual=True)
+    probes = torch.rand(4, 3, 3, 32, 64)  # noise: the most detail a map can have
+    weights = torch.softmax(torch.rand(4, 3), dim=1)
+    blend = (weights[:, :, None, None, None] * probes).sum(dim=1)
+    torch.testing.assert_close(model(probes, weights), blend)
+    indexed = model.forward_indexed(probes.flatten(0, 1), torch.arange(12).reshape(4, 3), weights)
+    torch.testing.assert_close(indexed, blend)
+    # the paper's CNN2 starts from a near-uniform map instead
+    paper = build_model("cnn2", 32, width=8, fc_out=64)(probes, weights).detach()
+    assert paper.std(dim=(2, 3)).mean() < 0.1 * blend.std(dim=(2, 3)).mean()
+
+
+def test_a_residual_cnn2_trains_and_predicts_through_its_model_file(dataset, tmp_path):
+    from probeinterp.methods.cnn import CNNMethod
+    summary = train("cnn2", dataset, tmp_path / "cnn2.pt", width=8, fc_out=64, batch_size=5, epochs=3, lr=1e-3,
+                    threads=1, progress=False, residual=True, stages=4)
+    assert summary["architecture"] == {"residual": True, "stages": 4}
+    method = CNNMethod.load(tmp_path / "cnn2.pt")
+    assert method.model.residual and method.predict(np.zeros(3)).shape == (H, 2 * H, 3)
+
+
+@pytest.mark.parametrize("loss", ["mse+gradient", "mse+ssim"])
+def test_a_term_against_blur_changes_training_and_the_reported_loss_stays_the_mse(dataset, tmp_path, loss):
+    common = dict(width=8, fc_out=64, batch_size=5, epochs=2, lr=2e-3, threads=1, progress=False)
+    plain = train("cnn1", dataset, tmp_path / "plain.pt", **common)
+    blurless = train("cnn1", dataset, tmp_path / "b.pt", loss=loss, loss_weight=0.5, **common)
+    assert blurless["loss"] == loss and np.isfinite(blurless["last_loss"])
+    assert blurless["last_loss"] != plain["last_loss"]
+    assert blurless["last_loss"] < 255.0**2  # the MSE's 0-255 scale, not an SSIM in [0, 1]
+
+
+def test_an_unknown_loss_or_patience_without_validation_is_named(dataset, tmp_path):
+    common = dict(width=8, fc_out=64, batch_size=5, epochs=2, lr=2e-3, progress=False, scene="s")
+    with pytest.raises(TrainingError, match="unknown training loss 'l1'"):
+        train("cnn1", dataset, tmp_path / "a.pt", loss="l1", **common)
+    with pytest.raises(TrainingError, match="patience 3 needs a validation split"):
+        train("cnn1", dataset, tmp_path / "a.pt", patience=3, **common)
+
+
+def test_early_stopping_keeps_the_best_validation_epoch(dataset, tmp_path):
+    summary = train("cnn1", dataset, tmp_path / "cnn1.pt", width=8, fc_out=64, batch_size=5, epochs=200, lr=2e-2,
+                    validation=0.2, patience=3, threads=1, progress=False, history_path=tmp_path / "h.csv")
+    history = pd.read_csv(tmp_path / "h.csv")
+    assert summary["validation_samples"] == 5 and summary["epochs_trained"] == len(history) < 200
+    best = history.loc[history["val_loss"].idxmin()]
+    assert summary["best_epoch"] == best["epoch"] == len(history) - 3
+    assert summary["best_val_loss"] == pytest.approx(best["val_loss"], rel=1e-4)
+
+
+def test_the_validation_split_is_seeded_disjoint_and_never_empty():
+    from probeinterp.learning.training import validation_split
+    train_index, val_index = validation_split(25, 0.2, seed=1)
+    assert len(val_index) == 5 and not set(train_index) & set(val_index) and len(train_index) == 20
+    np.testing.assert_array_equal(validation_split(25, 0.2, seed=1)[1], val_index)
+    assert len(validation_split(3, 0.01, seed=0)[1]) == 1 and len(validation_split(2, 0.5, seed=0)[0]) == 1
+    np.testing.assert_array_equal(validation_split(7, 0.0, seed=0)[0], np.arange(7))

@@ -3,7 +3,7 @@ from snakemake.utils import min_version
 import probeinterp.scene.config as pi_config
 from probeinterp.capture.settings import capture_params
 from probeinterp.core.names import CNN_METHODS, DEPTH_AWARE, FIGURE_METHODS, METHODS, NOISE_FLOOR, STACKED_MODEL
-from probeinterp.evaluation.metrics import ACCURACY_METRICS
+from probeinterp.evaluation.metrics import TABLE_METRICS
 from probeinterp.learning.planes import plane_heights
 
 min_version("9.0")
@@ -166,7 +166,7 @@ def get_final_outputs():
         "results/figures/loss_curves.png",
         "results/tables/loss.csv",
         "results/tables/training_time.csv",
-        *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "heldout_points", "coverage"]),
+        *expand("results/tables/{table}.csv", table=[*TABLE_METRICS, "heldout", "heldout_points", "coverage"]),
         *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
         *(["results/tables/stack.csv"] if STACK_SCENES else []),
         "results/figures/predictions.png",

@@ -19,7 +19,7 @@ rule predict:
 
 
 rule evaluate_scene:
-    """MSE, LPIPS and FLIP of every method at a scene's points A-D (paper Tables 3-12), and the noise
+    """MSE, LPIPS, FLIP and sharpness of every method at a scene's points A-D (paper Tables 3-12), and the noise
     floor: the same metrics between the ground truth and an independent second render."""
     input:
         truth="results/{scene}/points",
@@ -27,7 +27,7 @@ rule evaluate_scene:
         triangulation="results/{scene}/triangulation.json",
         predictions=expand("results/{{scene}}/predictions/{method}/{point}.exr", method=METHODS, point=POINTS),
     output:
-        **{metric: f"results/{{scene}}/tables/{metric}.csv" for metric in ACCURACY_METRICS},
+        **{metric: f"results/{{scene}}/tables/{metric}.csv" for metric in TABLE_METRICS},
     params:
         scene=get_scene_config("points"),
         methods=METHODS,
@@ -75,7 +75,7 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
+        table="mse|lpips|flip|sharpness|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
     log:
         "results/logs/tables/{table}.log",
     benchmark:

@@ -13,7 +13,7 @@ from ..core.names import IDW, NOISE_FLOOR
 from ..core.panorama import read_exr, to_ldr, write_exr
 from ..scene.config import POINT_NAMES, TRAINING_POINTS, Scene
 from ..scene.triangulation import Triangulation
-from .metrics import ACCURACY_METRICS, Lpips, bootstrap_mean, flip_map, mse
+from .metrics import ACCURACY_METRICS, TABLE_METRICS, Lpips, bootstrap_mean, flip_map, mse, sharpness
 
 log = logging.getLogger(__name__)
 BASELINE = IDW  # what every method is compared with
@@ -35,7 +35,7 @@ def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpip
     reference, test = to_ldr(reference_hdr, exposure), to_ldr(test_hdr, exposure)
     _, flip_mean = flip_map(reference, test)
     return {"mse": mse(reference, test), "flip": flip_mean,
-            "lpips": lpips_metric(reference, test)}
+            "lpips": lpips_metric(reference, test), "sharpness": sharpness(reference, test)}
 
 
 def evaluate_points(scene: Scene, truth_dir: str | Path, prediction_dirs: dict[str, str | Path],
@@ -74,7 +74,7 @@ def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_m
         for method_name, method in methods.items():
             rows.append({"method": method_name, "point": name, **where,
                          **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
-    return pd.DataFrame(rows, columns=["method", "point", "x", "y", "z", *ACCURACY_METRICS])
+    return pd.DataFrame(rows, columns=["method", "point", "x", "y", "z", *TABLE_METRICS])
 
 
 def paired_difference(values: pd.DataFrame, method: str, floor: pd.Series | None, bootstrap_samples: int,
@@ -103,7 +103,8 @@ def warn_if_noisy(scene: Scene, frame: pd.DataFrame, share: float = 0.1) -> None
 def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int,
                      triangulation: Triangulation) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per method and metric over the held-out points: the mean with its 95 % bootstrap interval and the
-    paired comparison with IDW (every metric is lower-is-better); how many points lie outside the hull.
+    paired comparison with IDW (of the lower-is-better ACCURACY_METRICS; sharpness has no better side of IDW's:
+    its ideal is 1); how many points lie outside the hull.
     Also every point's scores (heldout_scores), tidy, with the scene's name."""
     lpips_metric = Lpips()
     frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
@@ -111,13 +112,14 @@ def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, boots
     outside = int((~triangulation.contains(triangulation.coordinates(positions))).sum())
     warn_if_noisy(scene, frame)
     rows = []
-    for metric in ACCURACY_METRICS:
+    for metric in TABLE_METRICS:
         values = frame.pivot(index="point", columns="method", values=metric)
         floor = values[NOISE_FLOOR] if NOISE_FLOOR in values else None
         for method_name in methods:
             mean, low, high = bootstrap_mean(values[method_name].to_numpy(), bootstrap_samples)
             paired = paired_difference(values, method_name, floor, bootstrap_samples) \
-                if method_name not in (BASELINE, NOISE_FLOOR) and BASELINE in values else {}
+                if method_name not in (BASELINE, NOISE_FLOOR) and BASELINE in values and metric in ACCURACY_METRICS \
+                else {}
             rows.append({"scene": scene.name, "method": method_name, "metric": metric, "points": len(values),
                          "points_outside_hull": outside, "mean": mean, "ci95_low": low, "ci95_high": high, **paired,
                          "lpips_backbone": lpips_metric.backbone if metric == "lpips" else ""})

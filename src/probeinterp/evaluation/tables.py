@@ -9,7 +9,7 @@ import pandas as pd
 
 from ..core.atomic import atomic_path, write_text
 from ..core.names import IDW, STACKED_MODEL, TIMING_ONLY
-from .metrics import ACCURACY_METRICS
+from .metrics import ACCURACY_METRICS, TABLE_METRICS
 
 
 class Layout(NamedTuple):
@@ -23,7 +23,7 @@ class Layout(NamedTuple):
 AS_IS = Layout()
 # Every table's layout, by name: of the tables of all scenes (results/tables/<name>.csv) ...
 LAYOUTS: dict[str, Layout] = {
-    **{metric: Layout(["scene", "point"], "method", metric) for metric in ACCURACY_METRICS},
+    **{metric: Layout(["scene", "point"], "method", metric) for metric in TABLE_METRICS},
     "heldout": Layout(["metric", "method"], "scene", "mean"),
     "heldout_points": Layout(["scene", "point", "y"], "method", "mse"),
     "stack": Layout(["metric", "method"], "scene", "mean"),
@@ -38,7 +38,7 @@ LAYOUTS: dict[str, Layout] = {
 }
 # ... and of one scene's (results/<scene>/tables/<name>.csv), the rows that combine_table concatenates
 SCENE_LAYOUTS: dict[str, Layout] = {
-    **{metric: Layout("point", "method", metric) for metric in ACCURACY_METRICS},
+    **{metric: Layout("point", "method", metric) for metric in TABLE_METRICS},
     "heldout": LAYOUTS["heldout"],
     "heldout_points": Layout(["point", "y"], "method", "mse"),
     "stack": LAYOUTS["stack"],

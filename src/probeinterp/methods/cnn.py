@@ -30,7 +30,8 @@ class CNNMethod:
         self.settings = settings
         self.device = torch.device(device)
         self.model = build_model(self.name, settings["height"], settings["width"], settings["fc_out"],
-                                 settings["in_features"], settings.get("padding", "zeros")).to(self.device)
+                                 settings["in_features"], settings.get("padding", "zeros"),
+                                 **settings.get("architecture", {})).to(self.device)
         if saved["state_dict"] is not None:
             self.model.load_state_dict(saved["state_dict"])
         self.model.eval()

@@ -1,15 +1,16 @@
 """The networks: the paper's CNN1 and CNN2 (section 3) and the depth-aware CNN3, built from a config so size and
 map resolution are choices (methods.registry.build_model).
 
-CNN1 and CNN2 keep the paper's layer structure; the map size sets the base grid (height / 32 x width / 32, the
-paper's 8 x 16 at 256 x 512), `width` the convolution channels and `fc_out` the fully connected output.
+CNN1 and CNN2 keep the paper's layer structure; the map size and `stages` (x2 steps, the paper's 5) set the base
+grid (height / 2^stages x width / 2^stages: the paper's 8 x 16 at 256 x 512, or at 64 x 128 with 3 stages),
+`width` the convolution channels and `fc_out` the fully connected output.
 """
 from __future__ import annotations
 
 import torch
 from torch import nn
 
-STAGES = 5  # x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
+STAGES = 5  # the paper's x2 upsamplings (CNN1, CNN2 decoder) and max-poolings (CNN2 encoder): base grid = size / 32
 PADDINGS = ("zeros", "circular")  # how 3x3 convolutions pad across the longitude seam
 
 
@@ -40,10 +41,12 @@ def _fc_stack(in_features: int, out_features: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def _base_grid(height: int, fc_out: int) -> tuple[int, int, int]:
-    if height % 2**STAGES:
-        raise ValueError(f"map height {height} must be a multiple of {2 ** STAGES}")
-    bh, bw = height // 2**STAGES, 2 * height // 2**STAGES
+def _base_grid(height: int, fc_out: int, stages: int) -> tuple[int, int, int]:
+    if not 1 <= stages <= STAGES:
+        raise ValueError(f"stages {stages} must be within 1..{STAGES} (the paper's layer count has {STAGES} x2 steps)")
+    if height % 2**stages:
+        raise ValueError(f"map height {height} must be a multiple of {2 ** stages} ({stages} stages)")
+    bh, bw = height // 2**stages, 2 * height // 2**stages
     if fc_out % (bh * bw):
         raise ValueError(f"fc_out {fc_out} must be a multiple of the base grid {bh}x{bw}={bh * bw}")
     return fc_out // (bh * bw), bh, bw
@@ -51,12 +54,14 @@ def _base_grid(height: int, fc_out: int) -> tuple[int, int, int]:
 
 class CNN1(nn.Module):
     """Point -> map (paper section 3.1): 4 FC layers to fc_out values, reshaped to the base grid, then 16
-    convolutions with batch norm and ReLU and a x2 upsampling after every third. The last convolution
-    maps to RGB with a ReLU and no batch norm (normalising the output image would fight the target)."""
+    convolutions with batch norm and ReLU and a x2 upsampling after every third (after the first `stages`
+    thirds: fewer stages, a finer base grid, the same layers). The last convolution maps to RGB with a ReLU
+    and no batch norm (normalising the output image would fight the target)."""
 
-    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros"):
+    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros",
+                 stages: int = STAGES):
         super().__init__()
-        self.base = _base_grid(height, fc_out)
+        self.base = _base_grid(height, fc_out, stages)
         self.fc = _fc_stack(in_features, fc_out)
         layers: list[nn.Module] = []
         channels = self.base[0]
@@ -65,7 +70,7 @@ class CNN1(nn.Module):
             out = 3 if last else width
             layers += _conv3x3(channels, out, padding)
             layers += [nn.ReLU(inplace=True)] if last else [nn.BatchNorm2d(out), nn.ReLU(inplace=True)]
-            if k % 3 == 2:
+            if k % 3 == 2 and k // 3 < stages:
                 layers.append(nn.Upsample(scale_factor=2, mode="nearest"))
             channels = out
         self.conv = nn.Sequential(*layers)
@@ -78,17 +83,25 @@ class CNN2(nn.Module):
     """The probe maps of a simplex + their IDW weights -> map (paper section 3.2.1, for a triangle's three
     probes; a tetrahedron's four in a volume): a shared encoder of 5 convolutions with max-pooling applied to
     each probe; the weights through 4 FC layers and 5 convolutions; a decoder of 7 convolutions with a x2
-    upsampling after each but the last two. ReLU after every layer."""
+    upsampling after each but the last two. ReLU after every layer. With fewer `stages`, only the first
+    `stages` encoder convolutions pool and decoder convolutions upsample.
 
-    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros"):
+    `residual` (a declared deviation from the paper): the decoder's last convolution, zero at the start and
+    without its ReLU, adds a correction to the IDW blend of the input maps, so the network starts as IDW
+    (as CNN3 starts as the warp) instead of from a uniform map."""
+
+    def __init__(self, in_features: int, height: int, width: int = 48, fc_out: int = 384, padding: str = "zeros",
+                 stages: int = STAGES, residual: bool = False):
         """`in_features`: the coordinate count d of the scene; it blends the d + 1 probes of a simplex."""
         super().__init__()
         self.probes = probes = in_features + 1
-        self.base = _base_grid(height, fc_out)
+        self.base = _base_grid(height, fc_out, stages)
+        self.residual = residual
         encoder: list[nn.Module] = []
         channels = 3
-        for _ in range(STAGES):
-            encoder += [*_conv3x3(channels, width, padding), nn.ReLU(inplace=True), nn.MaxPool2d(2)]
+        for k in range(STAGES):
+            encoder += [*_conv3x3(channels, width, padding), nn.ReLU(inplace=True)]
+            encoder += [nn.MaxPool2d(2)] if k < stages else []
             channels = width
         self.encoder = nn.Sequential(*encoder)
         self.weights_fc = _fc_stack(probes, fc_out)
@@ -101,18 +114,23 @@ class CNN2(nn.Module):
         decoder: list[nn.Module] = []
         channels = (probes + 1) * width
         for k in range(7):
-            out = 3 if k == 6 else width
-            decoder += [*_conv3x3(channels, out, padding), nn.ReLU(inplace=True)]
-            if k < 5:
+            last = k == 6
+            decoder += _conv3x3(channels, 3 if last else width, padding)
+            decoder += [] if last and residual else [nn.ReLU(inplace=True)]
+            if k < stages:
                 decoder.append(nn.Upsample(scale_factor=2, mode="nearest"))
-            channels = out
+            channels = width
         self.decoder = nn.Sequential(*decoder)
+        if residual:
+            last_conv = self.decoder[-1]
+            nn.init.zeros_(last_conv.weight)
+            nn.init.zeros_(last_conv.bias)
 
     def forward(self, probes: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """probes (batch, probes, 3, h, w), weights (batch, probes) -> (batch, 3, h, w)."""
         batch = probes.shape[0]
         encoded = self.encoder(probes.flatten(0, 1))
-        return self._decode(encoded.reshape(batch, -1, *encoded.shape[2:]), weights)
+        return self._decode(encoded.reshape(batch, -1, *encoded.shape[2:]), weights, probes if self.residual else None)
 
     def forward_indexed(self, probe_maps: torch.Tensor, simplices: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """forward(probe_maps[simplices], weights), encoding each probe the batch uses once: a training batch
@@ -120,12 +138,17 @@ class CNN2(nn.Module):
         batch norm, so a probe's encoding does not depend on the batch). probe_maps (n, 3, h, w), simplices
         (batch, probes) indices into them."""
         used, inverse = torch.unique(simplices, return_inverse=True)
-        return self._decode(self.encoder(probe_maps[used])[inverse].flatten(1, 2), weights)
+        return self._decode(self.encoder(probe_maps[used])[inverse].flatten(1, 2), weights,
+                            probe_maps[simplices] if self.residual else None)
 
-    def _decode(self, encoded: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
-        """The probes' encodings (batch, probes x width, h', w') and the weights -> the map."""
+    def _decode(self, encoded: torch.Tensor, weights: torch.Tensor, probes: torch.Tensor | None) -> torch.Tensor:
+        """The probes' encodings (batch, probes x width, h', w') and the weights -> the map; `probes` (batch,
+        probes, 3, h, w) only for a residual network (None otherwise)."""
         weight_features = self.weights_conv(self.weights_fc(weights).reshape(-1, *self.base))
-        return self.decoder(torch.cat([encoded, weight_features], dim=1))
+        decoded = self.decoder(torch.cat([encoded, weight_features], dim=1))
+        if not self.residual:
+            return decoded
+        return (weights[:, :, None, None, None] * probes).sum(dim=1) + decoded
 
 
 class CNN3(nn.Module):

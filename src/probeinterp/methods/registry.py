@@ -140,16 +140,19 @@ class ReprojectionInputs(NetworkInputs):
 
 @dataclass(frozen=True)
 class Model:
-    """One trainable model: `build(in_features, height, width, fc_out, padding)` makes its network."""
+    """One trainable model: `build(in_features, height, width, fc_out, padding, **architecture)` makes its
+    network; `architecture` names the options of its class beyond those (the config's training.<model> keys
+    of the same names)."""
 
     name: str
     build: Callable[..., nn.Module]
     inputs: NetworkInputs
+    architecture: tuple[str, ...] = ()
 
 
 MODEL_REGISTRY = {model.name: model for model in (
-    Model("cnn1", CNN1, CoordinateInputs()),
-    Model("cnn2", CNN2, ProbeInputs()),
+    Model("cnn1", CNN1, CoordinateInputs(), ("stages",)),
+    Model("cnn2", CNN2, ProbeInputs(), ("stages", "residual")),
     Model("cnn3", CNN3, ReprojectionInputs()),
 )}
 assert tuple(MODEL_REGISTRY) == MODELS, "core.names.MODELS must list the registry's models, in its order"
@@ -162,10 +165,13 @@ def model_entry(name: str) -> Model:
 
 
 def build_model(name: str, height: int, width: int, fc_out: int, in_features: int | None = None,
-                padding: str = "zeros") -> nn.Module:
+                padding: str = "zeros", **architecture) -> nn.Module:
     """The factory the training rule, the checkpoints and the benchmarks all use. `in_features`: the
     network's input count (NetworkInputs.in_features; by default a planar scene's); `fc_out` is unused by
-    networks without a fully connected stack (CNN3)."""
+    networks without a fully connected stack (CNN3); `architecture`: options of the model's Model.architecture."""
     entry = model_entry(name)
+    unknown = sorted(set(architecture) - set(entry.architecture))
+    if unknown:
+        raise ValueError(f"{name} has no option {', '.join(unknown)} (its options: {', '.join(entry.architecture) or 'none'})")
     in_features = entry.inputs.in_features(2) if in_features is None else in_features
-    return entry.build(in_features, height, width, fc_out, padding)
+    return entry.build(in_features, height, width, fc_out, padding, **architecture)

@@ -4,25 +4,47 @@ type: object
 additionalProperties: false
 required: [scenes]
 definitions:
-  model:
-    type: object
-    additionalProperties: false
+  objective:
+    description: what every trained model optimises, and when it stops
+    properties:
+      loss:
+        enum: [mse, mse+gradient, mse+ssim]
+        default: mse
+        description: "the paper's MSE, or MSE plus loss_weight x a term against blur: image-gradient L1, or 1 - SSIM (neither is an evaluation metric)"
+      loss_weight: {type: number, minimum: 0, default: 0, description: weight of the loss's second term}
+      validation: {type: number, minimum: 0, maximum: 0.5, default: 0, description: "share of the training grid held out to validate on; the model file keeps the best epoch's weights"}
+      patience: {type: integer, minimum: 0, default: 0, description: "stop after this many epochs without a better validation loss (0: train every epoch)"}
+  network:
+    description: the settings CNN1 and CNN2 share
+    $ref: "#/definitions/objective"
     properties:
       width: {type: integer, minimum: 4, default: 48, description: convolution channels}
       fc_out: {type: integer, minimum: 8, default: 384, description: values out of the fully connected stack}
       batch_size: {type: integer, minimum: 1, default: 32}
       epochs: {type: integer, minimum: 1, default: 100}
       lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
-  refiner:
-    type: object
-    additionalProperties: false
-    description: CNN3, the U-Net over the reprojected probes
+      stages: {type: integer, minimum: 1, maximum: 5, default: 5, description: "x2 steps (the paper's 5): the base grid is the map size / 2^stages (3 at 128 x 64 gives the paper's 16 x 8)"}
+  model:
+    description: CNN1 (the paper's network of section 3.1)
+    $ref: "#/definitions/network"
+    unevaluatedProperties: false
+  probe_model:
+    description: CNN2 (the paper's network of section 3.2)
     properties:
+      residual: {type: boolean, default: false, description: "a declared deviation: predict a correction to the IDW blend of the input probes, starting as IDW"}
+    $ref: "#/definitions/network"
+    unevaluatedProperties: false
+  refiner:
+    description: CNN3, the U-Net over the reprojected probes
+    properties:  # before the $ref: defaults are filled in the order the keywords come
       width: {type: integer, minimum: 4, default: 12, description: convolution channels at full resolution (x2 per level)}
       batch_size: {type: integer, minimum: 1, default: 8}
       epochs: {type: integer, minimum: 1, default: 40}
       lr: {type: number, exclusiveMinimum: 0, default: 0.002}
-      gradient_weight: {type: number, minimum: 0, default: 0.5, description: weight of the image-gradient term added to the MSE (against blur)}
+      loss: {default: mse+gradient}
+      loss_weight: {default: 0.5}
+    $ref: "#/definitions/objective"
+    unevaluatedProperties: false
 properties:
   scenes:
     type: array
@@ -78,7 +100,7 @@ properties:
       checkpoint_every: {type: integer, minimum: 1, default: 10, description: epochs between checkpoints}
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}
-      cnn2: {$ref: "#/definitions/model", default: {}}
+      cnn2: {$ref: "#/definitions/probe_model", default: {}}
       cnn3: {$ref: "#/definitions/refiner", default: {}}
   speed:
     type: object
