@@ -8,4 +8,5 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "render_loop": ["measure"],
     "compression": ["evaluate_compression"],
     "tables": ["LAYOUTS", "SCENE_LAYOUTS", "write_table", "write_layout_table"],
+    "paper": ["paper_tables", "paper_comparison", "paper_comparison_summary", "write_paper_comparison"],
 })
