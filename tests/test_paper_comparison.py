@@ -1,5 +1,6 @@
 """The paper's Tables 1-12 as data, and our CNN/IDW ratios beside the paper's."""
-import tomllib
+import ast
+import re
 
 import pandas as pd
 import pytest
@@ -43,10 +44,11 @@ def test_tables_1_and_2_lack_only_the_corrupt_fifth_scene_cnn2_loss():
 
 
 def test_the_tables_ship_as_package_data():
-    package_data = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    # pyproject's [tool.setuptools.package-data] line for the package (tomllib needs Python 3.11; we allow 3.10)
+    line = re.search(r'^"probeinterp\.evaluation" = (\[.*\])$', (REPO / "pyproject.toml").read_text(), re.M)
     shipped = REPO / "src" / "probeinterp" / "evaluation"
-    assert any(PAPER_TABLES.name in {path.name for path in shipped.glob(pattern)}
-               for pattern in package_data["probeinterp.evaluation"])
+    assert line and any(PAPER_TABLES.name in {path.name for path in shipped.glob(pattern)}
+                        for pattern in ast.literal_eval(line.group(1)))
 
 
 def accuracy_table(metric, values):
