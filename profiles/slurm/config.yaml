@@ -37,6 +37,7 @@ set-resources:
   evaluate_scene:       {mem_mb: 8000, runtime: 60}
   evaluate_heldout:     {mem_mb: 16000, runtime: 360}  # 200 points, every method, LPIPS and FLIP
   combine_table:        {mem_mb: 2000, runtime: 15}
+  paper_comparison:     {mem_mb: 2000, runtime: 15}
   figure_predictions:   {mem_mb: 4000, runtime: 30}
   figure_triangulation: {mem_mb: 2000, runtime: 15}
   figure_scenes:        {mem_mb: 2000, runtime: 15}

@@ -167,6 +167,7 @@ def get_final_outputs():
         "results/tables/loss.csv",
         "results/tables/training_time.csv",
         *expand("results/tables/{table}.csv", table=[*ACCURACY_METRICS, "heldout", "heldout_points", "coverage"]),
+        "results/tables/paper_comparison.csv",
         *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
         *(["results/tables/stack.csv"] if STACK_SCENES else []),
         "results/figures/predictions.png",

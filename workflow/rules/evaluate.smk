@@ -109,3 +109,20 @@ rule figure_predictions:
         CONDA_ENV
     script:
         "../scripts/figure_predictions.py"
+
+
+rule paper_comparison:
+    """Each CNN's MSE and LPIPS ratio to IDW at points A-D beside the paper's (Tables 3-12)."""
+    input:
+        mse="results/tables/mse.csv",
+        lpips="results/tables/lpips.csv",
+    output:
+        report("results/tables/paper_comparison.csv", caption="../report/paper_comparison.rst", category="Accuracy"),
+    log:
+        "results/logs/tables/paper_comparison.log",
+    benchmark:
+        "results/benchmarks/tables/paper_comparison.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/paper_comparison.py"
