@@ -13,6 +13,7 @@ include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/speed.smk"
 include: "workflow/rules/engine.smk"
 include: "workflow/rules/stack.smk"
+include: "workflow/rules/study.smk"
 include: "workflow/rules/figures.smk"
 
 

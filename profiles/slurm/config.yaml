@@ -31,6 +31,9 @@ set-resources:
   train:                {mem_mb: 16000, runtime: 2880, gpu: 1}   # the paper's scale trains for days a model
   train_variant:        {mem_mb: 16000, runtime: 2880, gpu: 1}
   prune:                {mem_mb: 16000, runtime: 720, gpu: 1}
+  train_study:          {mem_mb: 16000, runtime: 2880, gpu: 1}
+  evaluate_study:       {mem_mb: 8000, runtime: 60}
+  table_study:          {mem_mb: 2000, runtime: 15}
   table_training:       {mem_mb: 2000, runtime: 15}
   figure_loss_curves:   {mem_mb: 2000, runtime: 15}
   predict:              {mem_mb: 8000, runtime: 60}

@@ -36,6 +36,7 @@ wildcard_constraints:
     method="|".join(METHODS),
     width="[0-9]+",
     plane="level[0-9]+",
+    setting="[A-Za-z0-9_]+",
     height="[0-9]+",
 
 
@@ -104,6 +105,35 @@ def get_model_settings(wildcards):
 def get_snapshot_epoch(wildcards):
     """The epoch whose weights a pruned variant continues from: as many epochs before the end as it trains."""
     return get_model_settings(wildcards)["epochs"] - config["compression"]["pruning"]["epochs"]
+
+
+def get_study_settings(wildcards):
+    """A study model's training settings: the default run's, as its study setting changes them."""
+    if wildcards.setting not in config["study"]["settings"]:
+        raise ValueError(f"unknown study setting '{wildcards.setting}' (study.settings: "
+                         f"{', '.join(config['study']['settings']) or 'none'})")
+    return pi_config.study_settings(config, wildcards.setting, get_model_settings(wildcards))
+
+
+def get_study_runs():
+    """Every study model with the files its table row is made of: its scores and training summary, and the
+    scene's own tables that hold IDW's and the noise floor's scores at the same points."""
+    return [
+        {
+            "scene": scene, "setting": setting, "model": model,
+            "scores": f"results/{scene}/study/{setting}/{model}_scores.csv",
+            "summary": f"results/{scene}/study/{setting}/{model}_summary.json",
+            "point_tables": {metric: f"results/{scene}/tables/{metric}.csv" for metric in TABLE_METRICS},
+            "heldout_points": f"results/{scene}/tables/heldout_points.csv",
+        }
+        for scene, setting, model in pi_config.study_runs(config)
+    ]
+
+
+def get_study_inputs(wildcards):
+    runs = get_study_runs()
+    return [path for run in runs for path in (run["scores"], run["summary"], *run["point_tables"].values(),
+                                              run["heldout_points"])]
 
 
 def get_variant_settings(wildcards):
@@ -179,4 +209,5 @@ def get_final_outputs():
         *expand("results/{scene}/models/probe_meshes.json", scene=SCENES),
         *expand("results/{scene}/prefiltered/{method}/{point}.cube.exr", scene=SCENES, method=PREFILTER_METHODS,
                 point=POINTS),
+        *(["results/tables/cnn_study.csv", "results/figures/cnn_study.png"] if config["study"]["settings"] else []),
     ]

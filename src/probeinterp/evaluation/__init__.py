@@ -8,5 +8,6 @@ __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "render_loop": ["measure"],
     "compression": ["evaluate_compression"],
     "tables": ["LAYOUTS", "SCENE_LAYOUTS", "write_table", "write_layout_table"],
+    "study": ["score_study_model", "study_table"],
     "paper": ["paper_tables", "paper_comparison", "paper_comparison_summary", "write_paper_comparison"],
 })

@@ -212,3 +212,37 @@ def plot_smoothness(changes: dict[str, dict[str, np.ndarray]], path: str | Path)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
     save(fig, path)
+
+
+def plot_cnn_study(frame: "pd.DataFrame", path: str | Path) -> None:
+    """The CNN study (evaluation.study): per scene (columns), held-out MSE and LPIPS as ratios to IDW's and
+    sharpness at A-D (rows), one marker per model at each setting; grey bars: the noise floor's value (a
+    ratio below it is beyond what the truth's noise can tell; sharpness' ceiling)."""
+    scenes, settings = list(dict.fromkeys(frame["scene"])), list(dict.fromkeys(frame["setting"]))
+    panels = [("heldout", "mse", "held-out MSE / IDW"), ("heldout", "lpips", "held-out LPIPS / IDW"),
+              ("points", "sharpness", "sharpness at A-D (1: the truth's)")]
+    fig, axes = plt.subplots(len(panels), len(scenes), figsize=(1.2 + 0.55 * len(settings) * len(scenes), 8.5),
+                             squeeze=False, sharex=True)
+    x = np.arange(len(settings))
+    for col, scene in enumerate(scenes):
+        for row, (point_set, metric, label) in enumerate(panels):
+            ax = axes[row, col]
+            rows = frame[(frame["scene"] == scene) & (frame["set"] == point_set)]
+            ratio = metric != "sharpness"
+            for k, (model, group) in enumerate(rows.groupby("model", sort=False)):
+                at = group.set_index("setting").reindex(settings)
+                value = at[metric] / at[f"idw_{metric}"] if ratio else at[metric]
+                ax.plot(x + 0.12 * (k - 0.5), value, "o", label=model)
+            floor = rows.groupby("setting")[[f"noise_floor_{metric}", f"idw_{metric}"]].first().reindex(settings)
+            level = floor.iloc[:, 0] / floor.iloc[:, 1] if ratio else floor.iloc[:, 0]
+            ax.bar(x, level, width=0.7, color="0.85", zorder=0, label="noise floor")
+            ax.axhline(1.0, color="0.3", lw=0.8, ls="--")
+            if ratio:  # ratios to IDW span orders of magnitude between settings
+                ax.set_yscale("log")
+            ax.set_ylabel(label if col == 0 else "")
+            if row == 0:
+                ax.set_title(scene)
+            if row == len(panels) - 1:
+                ax.set_xticks(x, settings, rotation=45, ha="right")
+    axes[0, 0].legend(fontsize=7)
+    save(fig, path)

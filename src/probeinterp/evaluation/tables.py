@@ -35,6 +35,7 @@ LAYOUTS: dict[str, Layout] = {
     "loss": Layout("scene", "model", "last_loss"),
     "training_time": Layout("scene", "model", "wall_s"),
     "tradeoff": AS_IS,
+    "cnn_study": AS_IS,  # one row per scene, setting, model and point set: too many values for one pivot
     "paper_comparison": AS_IS,  # paper and our ratios side by side: one row per scene, point, metric and CNN
 }
 # ... and of one scene's (results/<scene>/tables/<name>.csv), the rows that combine_table concatenates

@@ -93,7 +93,46 @@ def validate_config(config: dict, source: str = "config") -> dict:
     roughness = config["engine"]["roughness"]
     if any(b <= a for a, b in zip(roughness, roughness[1:])):
         raise ConfigError(f"{source}: engine.roughness: {roughness} must increase strictly (one mip level each)")
+    _check_study(config, source)
     return config
+
+
+STUDY_FACTORS = {"epochs_factor": "epochs", "width_factor": "width"}  # a study setting's relative changes
+
+
+def _check_study(config: dict, source: str) -> None:
+    """The study's scenes are configured ones and each setting's options exist for the models it trains."""
+    study = config["study"]
+    for scene in study["scenes"]:
+        if scene not in config["scenes"]:
+            raise ConfigError(f"{source}: study.scenes: '{scene}' is not in scenes (the study trains on its captures)")
+    for name, setting in study["settings"].items():
+        for model in setting.get("models", study["models"]):
+            if model not in study["models"]:
+                raise ConfigError(f"{source}: study.settings.{name}.models: '{model}' is not in study.models")
+            allowed = set(config["training"][model]) | set(STUDY_FACTORS)
+            unknown = sorted(set(setting) - {"models"} - allowed)
+            if unknown:
+                raise ConfigError(f"{source}: study.settings.{name}: {model} has no option {', '.join(unknown)} "
+                                  f"(limit the setting with `models:`)")
+
+
+def study_runs(config: dict) -> list[tuple[str, str, str]]:
+    """Every (scene, setting, model) the study trains."""
+    study = config["study"]
+    return [(scene, name, model) for scene in study["scenes"] for name, setting in study["settings"].items()
+            for model in setting.get("models", study["models"])]
+
+
+def study_settings(config: dict, setting: str, base: dict) -> dict:
+    """A model's training settings in study setting `setting`: `base` (what the default run trains it with)
+    changed as the setting says, with the study's validation split and patience."""
+    changes = {key: value for key, value in config["study"]["settings"][setting].items() if key != "models"}
+    settings = dict(base, validation=config["study"]["validation"], patience=config["study"]["patience"])
+    for factor, key in STUDY_FACTORS.items():
+        if factor in changes:
+            settings[key] = max(1, round(settings[key] * changes.pop(factor)))
+    return settings | changes
 
 
 @dataclass(frozen=True)

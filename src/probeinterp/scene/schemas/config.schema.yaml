@@ -102,6 +102,34 @@ properties:
       cnn1: {$ref: "#/definitions/model", default: {}}
       cnn2: {$ref: "#/definitions/probe_model", default: {}}
       cnn3: {$ref: "#/definitions/refiner", default: {}}
+  study:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "the CNN study (config/study.yaml): settings trained beside the default models, each one factor away from the default"
+    properties:
+      scenes: {type: array, uniqueItems: true, default: [], items: {type: string}, description: scenes of `scenes` it trains on}
+      models: {type: array, uniqueItems: true, default: [cnn1, cnn2], items: {enum: [cnn1, cnn2, cnn3]}}
+      validation: {type: number, minimum: 0, maximum: 0.5, default: 0.15, description: every setting's validation split (training.<model>.validation)}
+      patience: {type: integer, minimum: 0, default: 0, description: every setting's early-stopping patience in epochs}
+      settings:
+        type: object
+        default: {}
+        propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          description: "what differs from training.<model>: a factor on its epochs or width, or any of its own keys"
+          properties:
+            models: {type: array, uniqueItems: true, items: {enum: [cnn1, cnn2, cnn3]}, description: "only these of the study's models (default: all of them)"}
+            epochs_factor: {type: number, exclusiveMinimum: 0}
+            width_factor: {type: number, exclusiveMinimum: 0}
+            lr: {type: number, exclusiveMinimum: 0}
+            fc_out: {type: integer, minimum: 8}
+            stages: {type: integer, minimum: 1, maximum: 5}
+            residual: {type: boolean}
+            loss: {enum: [mse, mse+gradient, mse+ssim]}
+            loss_weight: {type: number, minimum: 0}
   speed:
     type: object
     additionalProperties: false

@@ -1,0 +1,63 @@
+rule train_study:
+    """One model of the CNN study (config/study.yaml): its training settings as the study setting changes them."""
+    input:
+        unpack(get_training_inputs),
+    output:
+        model="results/{scene}/study/{setting}/{model}.pt",
+        history="results/{scene}/study/{setting}/{model}_loss.csv",
+        summary="results/{scene}/study/{setting}/{model}_summary.json",
+    params:
+        settings=get_study_settings,
+        training=get_training_options,
+    threads: 1  # as rule train
+    resources:
+        mem_mb=4000,
+    log:
+        "results/logs/study/{scene}/{setting}/{model}_train.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/{setting}/{model}_train.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/train.py"
+
+
+rule evaluate_study:
+    """A study model's MSE, FLIP, LPIPS and sharpness at points A-D and at the held-out points."""
+    input:
+        model="results/{scene}/study/{setting}/{model}.pt",
+        points="results/{scene}/points",
+        heldout="results/{scene}/heldout",
+    output:
+        "results/{scene}/study/{setting}/{model}_scores.csv",
+    params:
+        scene=get_scene_config("points", "heldout"),
+        device=config["training"]["device"],
+    log:
+        "results/logs/study/{scene}/{setting}/{model}_evaluate.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/{setting}/{model}_evaluate.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_study.py"
+
+
+rule table_study:
+    """The CNN study's table and figure: every setting beside IDW and the noise floor at the same points."""
+    input:
+        get_study_inputs,
+    output:
+        table=report("results/tables/cnn_study.csv", caption="../report/cnn_study.rst", category="Training"),
+        figure=report("results/figures/cnn_study.png", caption="../report/cnn_study.rst", category="Training"),
+    params:
+        runs=get_study_runs(),
+        settings=config["study"]["settings"],
+    log:
+        "results/logs/tables/cnn_study.log",
+    benchmark:
+        "results/benchmarks/tables/cnn_study.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/table_study.py"
