@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import REPO
+
 from probeinterp.core.names import MODELS
 from probeinterp.methods import protocol
 from probeinterp.methods.cnn import CNNMethod

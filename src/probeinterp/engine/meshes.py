@@ -18,8 +18,15 @@ import torch
 
 from ..core.atomic import atomic_path, write_text
 from ..core.panorama import DEPTH_CONVENTION, pixel_directions, read_exr
-from ..methods.reproject import (AGREE_STEPS, EDGE_FADE, OCCLUSION_FADE, SPLAT_STEPS, ProbeGeometry, Reprojection,
-                                 mitsuba_mesh)
+from ..methods.reproject import (
+    AGREE_STEPS,
+    EDGE_FADE,
+    OCCLUSION_FADE,
+    SPLAT_STEPS,
+    ProbeGeometry,
+    Reprojection,
+    mitsuba_mesh,
+)
 from ..scene.backend import mitsuba
 
 MESH_FORMAT = ("binary PLY: float32 x y z world-space positions (Mitsuba's world, y up, metres); vertex_color "
