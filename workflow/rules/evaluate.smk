@@ -44,7 +44,8 @@ rule evaluate_scene:
 
 rule evaluate_heldout:
     """The same metrics over a scene's random held-out points: mean and 95 % bootstrap interval, paired
-    differences with IDW, and the noise floor; and every point's scores with its position."""
+    differences with IDW, and the noise floor; every point's scores with its position, and the maps scored
+    (results/{scene}/heldout_predictions/<method>/H###.exr, which the viewer shows)."""
     input:
         unpack(get_all_method_inputs),
         heldout="results/{scene}/heldout",
@@ -52,6 +53,7 @@ rule evaluate_heldout:
     output:
         summary="results/{scene}/tables/heldout.csv",
         points="results/{scene}/tables/heldout_points.csv",
+        predictions=directory("results/{scene}/heldout_predictions"),
     params:
         scene=get_scene_config("heldout"),
         methods=METHODS,

@@ -1,5 +1,6 @@
 rule speed_scene:
-    """Prediction timing (paper section 4.2), render-loop FPS (Table 13) and smoothness for one scene."""
+    """Prediction timing (paper section 4.2), render-loop FPS (Table 13) and smoothness for one scene, and
+    every mirror-loop frame by method (the viewer's animation)."""
     input:
         unpack(get_all_method_inputs),
         scene=get_scene_file,
@@ -8,6 +9,7 @@ rule speed_scene:
         fps="results/{scene}/tables/fps.csv",
         smoothness="results/{scene}/tables/smoothness.csv",
         changes="results/{scene}/speed/frame_changes.npz",
+        frames="results/{scene}/speed/loop_frames.npz",
         strip=report("results/figures/render_loop_{scene}.png", caption="../report/render_loop.rst",
                      category="Speed", labels={"scene": "{scene}"}),
     params:

@@ -16,6 +16,6 @@ with logged(snakemake.log[0]):
                            triangulation, device=str(select_device(snakemake.params.device)))
     methods[RepeatRender.name] = RepeatRender(snakemake.input.repeat)
     summary, points = evaluate_heldout(scene, methods, snakemake.input.heldout, snakemake.params.bootstrap_samples,
-                                       triangulation)
+                                       triangulation, snakemake.output.predictions)
     write_layout_table(summary, "heldout", snakemake.output.summary, per_scene=True)
     write_layout_table(points, "heldout_points", snakemake.output.points, per_scene=True)

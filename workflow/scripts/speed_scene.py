@@ -36,9 +36,10 @@ with logged(snakemake.log[0]):
     loop_methods = {**fast, **{k: v for k, v in plain.items() if k not in fast}}
     engine = snakemake.params.engine
     rough = dict(speed["rough_sphere"], chain_roughness=engine["roughness"], samples=engine["samples"])
-    fps, smoothness, changes, strip = measure(scene.name, loop_methods, RealtimeProbe(renderer), path,
+    fps, smoothness, changes, strip, loop_frames = measure(scene.name, loop_methods, RealtimeProbe(renderer), path,
                                               scene.exposure, speed["frame_size"], rough)
     write_layout_table(pd.DataFrame(fps), "fps", snakemake.output.fps, per_scene=True)
     write_layout_table(pd.DataFrame(smoothness), "smoothness", snakemake.output.smoothness, per_scene=True)
     np.savez(snakemake.output.changes, **changes)
+    np.savez_compressed(snakemake.output.frames, **loop_frames)
     Image.fromarray(strip).save(snakemake.output.strip)

@@ -151,3 +151,10 @@ def to_ldr(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
     scaled = np.clip(np.nan_to_num(scaled, nan=0.0, posinf=1.0), 0.0, 1.0)
     return np.round(255 * srgb_encode(scaled)).astype(np.uint8)
 
+
+def signed_error(test_ldr: np.ndarray, truth_ldr: np.ndarray) -> np.ndarray:
+    """An LDR image's error map against the truth: mid-grey where they agree, half the signed difference
+    per channel around it (the paper's error-map figure and the viewer show the same)."""
+    difference = test_ldr.astype(np.float64) - truth_ldr.astype(np.float64)
+    return np.clip(127.5 + difference / 2, 0, 255).astype(np.uint8)
+

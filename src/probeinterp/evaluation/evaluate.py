@@ -63,17 +63,23 @@ def metric_table(frame: pd.DataFrame, metric: str) -> pd.DataFrame:
     return frame[columns + (["lpips_backbone"] if metric == "lpips" else [])]
 
 
-def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric: Lpips) -> pd.DataFrame:
+def heldout_scores(scene: Scene, methods: dict, heldout_dir: str | Path, lpips_metric: Lpips,
+                   predictions_dir: str | Path | None = None) -> pd.DataFrame:
     """Every metric of every method at each held-out point (those the capture did not drop as inside
-    geometry): one row per (method, point), with the point's world position x, y, z."""
+    geometry): one row per (method, point), with the point's world position x, y, z. With `predictions_dir`,
+    each method's map is also written to `<predictions_dir>/<method>/<point>.exr` (the noise floor's second
+    render is no prediction and is not)."""
     rows = []
     positions = captured_positions(scene, "heldout", [heldout_dir])
     for name in tqdm(sorted(positions), desc=f"{scene.name}/heldout", unit="point"):
         truth, _ = read_exr(Path(heldout_dir) / f"{name}.exr")
         where = dict(zip("xyz", map(float, positions[name])))
         for method_name, method in methods.items():
+            prediction = method.predict(positions[name])
+            if predictions_dir is not None and method_name != NOISE_FLOOR:
+                write_exr(Path(predictions_dir) / method_name / f"{name}.exr", prediction, positions[name])
             rows.append({"method": method_name, "point": name, **where,
-                         **score(truth, method.predict(positions[name]), scene.exposure, lpips_metric)})
+                         **score(truth, prediction, scene.exposure, lpips_metric)})
     return pd.DataFrame(rows, columns=["method", "point", "x", "y", "z", *ACCURACY_METRICS])
 
 
@@ -101,12 +107,14 @@ def warn_if_noisy(scene: Scene, frame: pd.DataFrame, share: float = 0.1) -> None
 
 
 def evaluate_heldout(scene: Scene, methods: dict, heldout_dir: str | Path, bootstrap_samples: int,
-                     triangulation: Triangulation) -> tuple[pd.DataFrame, pd.DataFrame]:
+                     triangulation: Triangulation, predictions_dir: str | Path | None = None
+                     ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per method and metric over the held-out points: the mean with its 95 % bootstrap interval and the
     paired comparison with IDW (every metric is lower-is-better); how many points lie outside the hull.
-    Also every point's scores (heldout_scores), tidy, with the scene's name."""
+    Also every point's scores (heldout_scores, which writes the maps it scored to `predictions_dir`), tidy,
+    with the scene's name."""
     lpips_metric = Lpips()
-    frame = heldout_scores(scene, methods, heldout_dir, lpips_metric)
+    frame = heldout_scores(scene, methods, heldout_dir, lpips_metric, predictions_dir)
     positions = np.array(list(captured_positions(scene, "heldout", [heldout_dir]).values())).reshape(-1, 3)
     outside = int((~triangulation.contains(triangulation.coordinates(positions))).sum())
     warn_if_noisy(scene, frame)

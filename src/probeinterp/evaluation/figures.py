@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..core.names import REALTIME_PROBE  # noqa: E402
-from ..core.panorama import read_exr, to_ldr  # noqa: E402
+from ..core.panorama import read_exr, signed_error, to_ldr  # noqa: E402
 from ..scene.config import TRAINING_POINTS, Scene  # noqa: E402
 from ..scene.triangulation import Triangulation  # noqa: E402
 
@@ -151,12 +151,12 @@ def plot_predictions(panels: dict[str, dict[str, dict[str, np.ndarray]]], path: 
                                  squeeze=False)
         for r, (scene, point) in enumerate(rows):
             images = panels[scene][point]
-            truth = images["ground truth"].astype(np.float64)
+            truth = images["ground truth"]
             for c, name in enumerate(columns):
                 ax = axes[r, c]
                 image = images[name]
                 if signed:
-                    image = np.clip(127.5 + (image.astype(np.float64) - truth) / 2, 0, 255).astype(np.uint8)
+                    image = signed_error(image, truth)
                 ax.imshow(image, interpolation="bilinear")
                 ax.set_xticks([])
                 ax.set_yticks([])

@@ -94,21 +94,18 @@ def run_rough_loop(method, path: np.ndarray, view: RoughSphereView, exposure: fl
     return len(path) / (time.perf_counter() - start), frames
 
 
-def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, keep_every: int = 0,
-             warm_up: bool = True):
-    """Render the loop with one method -> (frames per second, LDR maps per frame, kept frames)."""
-    maps, kept = [], []
+def run_loop(method, path: np.ndarray, view: MirrorSphereView, exposure: float, warm_up: bool = True):
+    """Render the loop with one method -> (frames per second, LDR maps per frame, sphere frames)."""
+    maps, frames = [], []
     if warm_up:
         method.to_image(method.run(method.prepare(path[0])), exposure)  # warm-up, not timed
     start = time.perf_counter()
-    for k, position in enumerate(path):
+    for position in path:
         ldr_map = method.to_image(method.run(method.prepare(position)), exposure)
-        frame = view.shade(ldr_map)
+        frames.append(view.shade(ldr_map))
         maps.append(ldr_map)
-        if keep_every and k % keep_every == 0:
-            kept.append(frame)
     elapsed = time.perf_counter() - start
-    return len(path) / elapsed, maps, kept
+    return len(path) / elapsed, maps, frames
 
 
 def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
@@ -136,20 +133,22 @@ def denoised(change: np.ndarray, noise: float) -> np.ndarray:
 
 
 def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
-            frame_size: int, rough: dict | None = None, strip_frames: int = 6, noise_positions: int = 8):
+            frame_size: int, rough: dict | None = None, strip_frames: int = 6, noise_positions: int = 8,
+            saved_frames: int = 24):
     """Run the loop for the real-time probe and every method, then (with `rough` = {roughness, frames,
     chain_roughness, samples}) the rough-sphere loop over `frames` positions evenly spaced along `path`.
 
     Returns (fps rows, smoothness rows, per-frame map change by method, strip of frames with one row per
-    method and loop). The real-time probe's renders are the ground truth that smoothness is measured against,
-    with their noise (measured at `noise_positions` positions of the path) taken out; its first one is the
-    background of every frame.
+    method and loop, the mirror loop's frames by method as uint8 (frames, size, size, 3): `saved_frames` of
+    them evenly spaced, or all where the loop has fewer). The real-time probe's renders are the ground truth
+    that smoothness is measured against, with their noise (measured at `noise_positions` positions of the
+    path) taken out; its first one is the background of every frame.
     """
     background = to_ldr(realtime.run(path[0]), exposure)
     view = MirrorSphereView(frame_size, background.shape[0], background)
     keep_every = max(1, len(path) // strip_frames)
     # the background render has compiled and warmed the real-time probe's kernel: no second warm-up
-    runs = {name: run_loop(method, path, view, exposure, keep_every, warm_up=method is not realtime)
+    runs = {name: run_loop(method, path, view, exposure, warm_up=method is not realtime)
             for name, method in [(realtime.name, realtime), *methods.items()]}
     at = np.linspace(0, len(path) - 1, noise_positions).round().astype(int)
     noise = noise_change(realtime, path[at], exposure, [runs[realtime.name][1][k] for k in at])
@@ -167,7 +166,9 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
                             "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),
                             "ground_truth_noise": noise, "ground_truth_raw_mean_change": float(raw_truth.mean())})
-    strips = [np.concatenate(frames[:strip_frames], axis=1) for _, _, frames in runs.values()]
+    strips = [np.concatenate(frames[::keep_every][:strip_frames], axis=1) for _, _, frames in runs.values()]
+    saved = np.linspace(0, len(path) - 1, min(saved_frames, len(path))).round().astype(int)
+    loop_frames = {name: np.stack(frames)[saved] for name, (_, _, frames) in runs.items()}
     if rough is not None:
         rough_view = RoughSphereView(frame_size, background.shape[0], background, rough["roughness"],
                                      rough["chain_roughness"], rough["samples"])
@@ -180,4 +181,4 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
             keep = np.linspace(0, len(frames) - 1, min(strip_frames, len(frames))).round().astype(int)
             strips.append(np.concatenate([frames[k] for k in keep] + [np.zeros_like(frames[0])] *
                                          (strip_frames - len(keep)), axis=1))
-    return fps_rows, smooth_rows, changes, np.concatenate(strips, axis=0)
+    return fps_rows, smooth_rows, changes, np.concatenate(strips, axis=0), loop_frames
