@@ -14,6 +14,7 @@ include: "workflow/rules/speed.smk"
 include: "workflow/rules/engine.smk"
 include: "workflow/rules/stack.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/viewer.smk"
 
 
 rule all:

@@ -21,7 +21,7 @@ from probeinterp.methods.reproject import Reprojection
 from probeinterp.methods.stack import PlaneStack
 from probeinterp.scene.triangulation import Triangulation
 
-LAYERS = ("core", "scene", "capture", "methods", "learning", "engine", "evaluation")
+LAYERS = ("core", "scene", "capture", "methods", "learning", "engine", "evaluation", "viewer")
 
 
 def test_layers_import_only_downwards_and_nothing_imports_in_a_cycle():

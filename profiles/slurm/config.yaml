@@ -53,3 +53,5 @@ set-resources:
   plane_dataset:        {mem_mb: 16000, runtime: 30}   # one level of a volume's packed grid (stack of planes)
   train_plane:          {mem_mb: 16000, runtime: 2880, gpu: 1}   # as train: one CNN1 per level
   evaluate_stack:       {mem_mb: 16000, runtime: 240}
+  viewer_scene:         {mem_mb: 4000, runtime: 60}    # every method's map at 200 held-out points, as PNGs
+  viewer:               {mem_mb: 2000, runtime: 15}

@@ -159,6 +159,23 @@ def get_table_inputs(wildcards):
     return expand("results/{scene}/tables/{table}.csv", scene=scenes, table=wildcards.table)
 
 
+def get_viewer_scene_inputs(wildcards):
+    """What a scene's viewer assets are made of: truths, predictions and metrics at A-D and the held-out
+    points, the triangulation and the render loop's frames."""
+    scene = get_scene(wildcards).name
+    return {
+        "triangulation": f"results/{scene}/triangulation.json",
+        "truth": f"results/{scene}/points",
+        "predictions": expand("results/{scene}/predictions/{method}/{point}.exr", scene=scene, method=METHODS,
+                              point=POINTS),
+        "heldout": f"results/{scene}/heldout",
+        "heldout_predictions": f"results/{scene}/heldout_predictions",
+        "tables": expand("results/{scene}/tables/{metric}.csv", scene=scene, metric=ACCURACY_METRICS),
+        "heldout_points": f"results/{scene}/tables/heldout_points.csv",
+        "loop_frames": f"results/{scene}/speed/loop_frames.npz",
+    }
+
+
 def get_final_outputs():
     return [
         "results/figures/triangulation.png",
@@ -178,4 +195,5 @@ def get_final_outputs():
         *expand("results/{scene}/models/probe_meshes.json", scene=SCENES),
         *expand("results/{scene}/prefiltered/{method}/{point}.cube.exr", scene=SCENES, method=PREFILTER_METHODS,
                 point=POINTS),
+        "results/viewer/index.html",
     ]
