@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Set up probe-interp on a Debian/Ubuntu machine: the system LLVM that Mitsuba's fast backend needs,
-# then a virtual environment (.venv, unless one is active) with the pinned Python packages.
+# Set up probe-interp on a Debian/Ubuntu machine: the system LLVM that Mitsuba's fast backend needs and the
+# Chromium that the viewer's browser test drives, then a virtual environment (.venv, unless one is active)
+# with the pinned Python packages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,8 +14,14 @@ have_llvm() {
   done
   return 1
 }
+# root, or sudo without a password: prints the prefix that apt-get needs, or fails
+as_root() {
+  if [ "$(id -u)" = 0 ]; then echo ""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then echo "sudo"; else
+    return 1
+  fi
+}
 if ! have_llvm; then
-  if [ "$(id -u)" = 0 ]; then SUDO=""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then SUDO="sudo"; else
+  if ! SUDO=$(as_root); then
     echo "setup: Mitsuba's llvm_ad_rgb variant needs libLLVM >= 17, and I cannot install it without root." >&2
     echo "setup: run 'sudo apt-get install libllvm19' (or set DRJIT_LIBLLVM_PATH to a libLLVM.so >= 17), then retry." >&2
     exit 1
@@ -22,6 +29,17 @@ if ! have_llvm; then
   echo "setup: installing libllvm19 for Mitsuba's LLVM backend"
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libllvm19 >/dev/null
+fi
+# tests/test_viewer.py opens the viewer in headless Chromium through selenium and Debian's chromedriver
+if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
+  if ! SUDO=$(as_root); then
+    echo "setup: the viewer's browser test needs chromium and chromium-driver, and I cannot install them without root." >&2
+    echo "setup: run 'sudo apt-get install chromium chromium-driver', then retry." >&2
+    exit 1
+  fi
+  echo "setup: installing chromium and chromium-driver for the viewer's browser test"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
 fi
 
 VENV="${VIRTUAL_ENV:-.venv}"

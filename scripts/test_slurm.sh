@@ -57,7 +57,7 @@ partitions:
   gpu: {max_runtime: 2880, max_mem_mb: 32000, max_threads: $(nproc), max_gpu: ${gpus:-1}}
 EOF
 
-# tests/test_workflow.py writes the stamp after a complete run of $CONFIG with -c<cores>
+# tests/conftest.py (mini_results) writes the stamp after a complete run of $CONFIG with -c<cores>
 smoke_matches() {
   [ -f "$SMOKE/.smoke-complete" ] && [ -d "$SMOKE/results/tables" ] || return 1
   grep -q "\"cores\": \"-c$CORES\"" "$SMOKE/.smoke-complete" || return 1

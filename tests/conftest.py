@@ -1,3 +1,8 @@
+import json
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,12 +15,57 @@ from probeinterp.scene.config import load_config, load_scene
 from probeinterp.scene.triangulation import Triangulation
 
 REPO = Path(__file__).resolve().parents[1]
+SNAKEMAKE = [sys.executable, "-m", "snakemake"]
+WORKFLOW_FILES = ("Snakefile", "workflow", "config", "scenes", "environment.yml")
+MINI = ("--configfile", "config/mini.yaml")
+# as scripts/test_slurm.sh runs its local reference: the timing tables record threads, which must agree
+CORES = f"-c{min(os.cpu_count() or 1, 8)}"
+# written into the smoke copy after a complete run: scripts/test_slurm.sh reuses only such a run
+STAMP = ".smoke-complete"
+# Every test of the smoke copy (the mini DAG's run and what reads or re-runs it, in any file) is in this
+# xdist group: make test (--dist loadgroup) runs the group in one worker, so the DAG runs once.
+SMOKE_DAG = pytest.mark.xdist_group("smoke_dag")
 
 
 def pytest_collection_modifyitems(items):
-    """The smoke DAG's tests first: under xdist (make test) its module then starts at once in one worker,
+    """The smoke DAG's tests first: under xdist (make test) its group then starts at once in one worker,
     and the unit tests run in the other beside it instead of after it."""
     items.sort(key=lambda item: item.get_closest_marker("smoke") is None)
+
+
+def copy_workflow(work: Path) -> Path:
+    for item in WORKFLOW_FILES:
+        copy = shutil.copytree if (REPO / item).is_dir() else shutil.copy
+        copy(REPO / item, work / item)
+    return work
+
+
+def run(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=1500)
+
+
+@pytest.fixture(scope="session")
+def workdir(tmp_path_factory):
+    """The scratch copy of the workflow the smoke DAG runs in: PROBEINTERP_SMOKE_DIR, emptied first, if set."""
+    kept = os.environ.get("PROBEINTERP_SMOKE_DIR")
+    if not kept:
+        return copy_workflow(tmp_path_factory.mktemp("pipeline"))
+    work = Path(kept).resolve()
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    return copy_workflow(work)
+
+
+@pytest.fixture(scope="session")
+def mini_results(workdir) -> Path:
+    """The mini DAG, run once for every test that reads what it built."""
+    result = run(workdir, CORES, "all", *MINI)
+    if result.returncode != 0:
+        pytest.fail(f"the mini DAG failed:\n{result.stderr[-4000:]}")
+    # the package the run used, beside it: make test-slurm reuses the run only while src/ is unchanged
+    shutil.copytree(REPO / "src", workdir / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
+    (workdir / STAMP).write_text(json.dumps({"cores": CORES, "config": MINI[1]}))
+    return workdir / "results"
 
 
 @pytest.fixture

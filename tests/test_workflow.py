@@ -1,64 +1,21 @@
 """The Snakemake DAG on config/mini.yaml, in a scratch copy of the repository.
 
-The whole mini DAG runs once for this module (`mini_results`); each test below checks one part of what it
-built. With PROBEINTERP_SMOKE_DIR set (make test sets build/smoke), the copy is made there and kept, and
+The whole mini DAG runs once (`mini_results`, tests/conftest.py; tests/test_viewer.py reads it too); each
+test below checks one part of what it built. With PROBEINTERP_SMOKE_DIR set (make test sets build/smoke), the copy is made there and kept, and
 `make test-slurm` uses its results as the local run it compares the SLURM run with.
 """
 import json
 import os
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import REPO
+from conftest import CORES, MINI, SMOKE_DAG, copy_workflow, run
 
-SNAKEMAKE = [sys.executable, "-m", "snakemake"]
-WORKFLOW_FILES = ("Snakefile", "workflow", "config", "scenes", "environment.yml")
-MINI = ("--configfile", "config/mini.yaml")
-# as scripts/test_slurm.sh runs its local reference: the timing tables record threads, which must agree
-CORES = f"-c{min(os.cpu_count() or 1, 8)}"
-# written into the smoke copy after a complete run: scripts/test_slurm.sh reuses only such a run
-STAMP = ".smoke-complete"
 METHODS = {"cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest", "barycentric"}
 PROBES = {"building": 25, "corridor": 25, "courtyard": 22}  # two planar scenes and a volume
 N = len(PROBES)
-
-
-def copy_workflow(work: Path) -> Path:
-    for item in WORKFLOW_FILES:
-        copy = shutil.copytree if (REPO / item).is_dir() else shutil.copy
-        copy(REPO / item, work / item)
-    return work
-
-
-def run(workdir: Path, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=1500)
-
-
-@pytest.fixture(scope="module")
-def workdir(tmp_path_factory):
-    kept = os.environ.get("PROBEINTERP_SMOKE_DIR")
-    if not kept:
-        return copy_workflow(tmp_path_factory.mktemp("pipeline"))
-    work = Path(kept).resolve()
-    shutil.rmtree(work, ignore_errors=True)
-    work.mkdir(parents=True)
-    return copy_workflow(work)
-
-
-@pytest.fixture(scope="module")
-def mini_results(workdir) -> Path:
-    """The mini DAG, run once for every test that reads what it built."""
-    result = run(workdir, CORES, "all", *MINI)
-    if result.returncode != 0:
-        pytest.fail(f"the mini DAG failed:\n{result.stderr[-4000:]}")
-    # the package the run used, beside it: make test-slurm reuses the run only while src/ is unchanged
-    shutil.copytree(REPO / "src", workdir / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
-    (workdir / STAMP).write_text(json.dumps({"cores": CORES, "config": MINI[1]}))
-    return workdir / "results"
+pytestmark = SMOKE_DAG  # the tests here share the smoke copy, `workdir`, so they run in the DAG's worker
 
 
 def dry_run_plan(workdir: Path, *configfiles: str) -> str:

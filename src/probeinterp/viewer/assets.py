@@ -52,6 +52,7 @@ class SceneSources:
 
 
 LOOP_QUALITY = 90  # the loop's sheets as JPEG: a tenth of the PNG's size, what keeps the viewer small
+LOOP_SIZE = 64  # and frames larger than this many pixels box-filtered down to it (the default's 128: a quarter)
 
 
 def write_image(path: Path, image: np.ndarray) -> None:
@@ -132,9 +133,12 @@ def write_loop_sheets(frames_file: Path, methods: list[str], out_dir: Path) -> d
         if len(shapes) != 1 or len(next(iter(shapes))) != 4:
             raise ViewerError(f"{frames_file}: loop frames must share one (frames, size, size, 3) shape, got {shapes}")
         count, size = next(iter(shapes))[:2]
+        shown = min(size, LOOP_SIZE)
         for name in names:
-            write_image(out_dir / "loop" / f"{name}.jpg", np.concatenate(list(frames[name]), axis=1))
-    return {"frames": int(count), "size": int(size), "truth": REALTIME_PROBE, "sheets": names}
+            sheet = Image.fromarray(np.concatenate(list(frames[name]), axis=1))
+            write_image(out_dir / "loop" / f"{name}.jpg",
+                        np.asarray(sheet.resize((count * shown, shown), Image.Resampling.BOX)))
+    return {"frames": int(count), "size": int(shown), "truth": REALTIME_PROBE, "sheets": names}
 
 
 def build_scene_assets(scene: Scene, triangulation: Triangulation, methods: list[str], sources: SceneSources,

@@ -90,12 +90,11 @@ function drawMap(scene) {
   svg.setAttribute("viewBox", `${x0 - margin} ${z0 - margin} ${size} ${size}`);
   const unit = size / 100;  // marks keep their size on screen whatever the scene's extent
   for (const polygon of scene.roi) {
-    svgElement("polygon", { class: "roi", points: polygon.map((p) => p.join(",")).join(" "),
-                            "stroke-width": unit / 4 }, svg);
+    svgElement("polygon", { class: "roi", points: polygon.map((p) => p.join(",")).join(" ") }, svg);
   }
   for (const [i, j] of scene.edges) {
     const a = scene.probes[i], b = scene.probes[j];
-    svgElement("line", { class: "edge", x1: a.x, y1: a.z, x2: b.x, y2: b.z, "stroke-width": unit / 4 }, svg);
+    svgElement("line", { class: "edge", x1: a.x, y1: a.z, x2: b.x, y2: b.z }, svg);
   }
   for (const probe of scene.probes) {
     const mark = svgElement("rect", { class: "probe", x: probe.x - unit, y: probe.z - unit, width: 2 * unit,
@@ -104,8 +103,7 @@ function drawMap(scene) {
   }
   for (const point of scene.points) {
     const mark = svgElement("circle", { class: `point ${point.kind}`, "data-point": point.name, cx: point.x,
-                                        cy: point.z, r: (point.kind === "evaluation" ? 2 : 1.5) * unit,
-                                        "stroke-width": unit / 5 }, svg);
+                                        cy: point.z, r: (point.kind === "evaluation" ? 2 : 1.5) * unit }, svg);
     svgElement("title", {}, mark).textContent = `${point.name} (${point.x.toFixed(1)}, ${point.y.toFixed(1)}, ` +
                                                 `${point.z.toFixed(1)})`;
     mark.addEventListener("click", () => selectPoint(point.name));

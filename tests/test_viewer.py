@@ -1,0 +1,281 @@
+"""The comparison viewer: its asset builder (RGBE, the manifest, clear errors) on a small fake results folder,
+and the mini run's viewer in headless Chromium (selenium), opened from file:// and from an HTTP server."""
+import io
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import SMOKE_DAG, base_scene_spec, fake_panorama
+from PIL import Image
+from selenium import webdriver
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.select import Select
+from selenium.webdriver.support.ui import WebDriverWait
+
+from probeinterp.core.names import REALTIME_PROBE
+from probeinterp.core.panorama import write_exr
+from probeinterp.evaluation.metrics import ACCURACY_METRICS
+from probeinterp.scene.config import POINT_NAMES
+from probeinterp.scene.triangulation import Triangulation
+from probeinterp.viewer.assets import (
+    HDR_SCRIPT,
+    MANIFEST,
+    TRUTH,
+    SceneSources,
+    ViewerError,
+    build_scene_assets,
+    triangulation_edges,
+)
+from probeinterp.viewer.page import build_page
+from probeinterp.viewer.rgbe import decode_rgbe, encode_rgbe, rgbe_png
+
+STEP = 1 / 256  # RGBE keeps 8 bits of each channel relative to the pixel's brightest
+
+
+def relative_error(hdr: np.ndarray) -> np.ndarray:
+    return np.abs(decode_rgbe(encode_rgbe(hdr)) - hdr).max(axis=-1) / hdr.max(axis=-1)
+
+
+def test_rgbe_round_trip_at_the_extremes():
+    assert not decode_rgbe(encode_rgbe(np.zeros((2, 4, 3)))).any()  # black stays exactly black
+    in_range = np.array([[[1e-30, 2e-30, 0.0], [1.0, 0.5, 0.25], [65504.0, 1.0, 0.0], [1e30, 1e30, 1e30]]])
+    assert (relative_error(in_range) <= STEP).all()
+    below = encode_rgbe(np.array([[[1e-40, 0.0, 0.0]]]))  # under 2^-127: no exponent byte can hold it
+    assert not below.any()
+    clamped = decode_rgbe(encode_rgbe(np.array([[[1e39, 0.0, 0.0]]])))
+    assert np.isfinite(clamped).all() and 1e38 < float(clamped[0, 0, 0]) < 2.0**128
+
+
+def test_rgbe_keeps_every_decade_to_a_step_of_the_brightest_channel():
+    rng = np.random.default_rng(0)
+    hdr = 10.0 ** rng.uniform(-20, 20, size=(32, 64, 3))
+    assert (relative_error(hdr) <= STEP).all()
+
+
+def test_rgbe_refuses_what_is_not_radiance():
+    for bad in (np.full((1, 1, 3), -1.0), np.full((1, 1, 3), np.nan), np.zeros((4, 4))):
+        with pytest.raises(ValueError, match="RGBE"):
+            encode_rgbe(bad)
+
+
+def test_rgbe_png_is_the_four_planes_stacked():
+    hdr = fake_panorama([1.0, 0.0, 2.0]) * 100
+    planes = np.asarray(Image.open(io.BytesIO(rgbe_png(hdr))))
+    h = hdr.shape[0]
+    assert planes.shape == (4 * h, hdr.shape[1])
+    assert (np.stack([planes[k * h:(k + 1) * h] for k in range(4)], axis=-1) == encode_rgbe(hdr)).all()
+
+
+def test_triangulation_edges_are_each_listed_once():
+    square = Triangulation.build({"P0": np.array([0.0, 0.0]), "P1": np.array([1.0, 0.0]),
+                                  "P2": np.array([0.0, 1.0]), "P3": np.array([1.0, 1.1])})
+    edges = triangulation_edges(square)
+    assert len(edges) == 5 and len({tuple(e) for e in edges}) == 5
+
+
+METHODS = ["idw", "nearest"]
+
+
+@pytest.fixture
+def fake_results(make_scene, tmp_path):
+    """A scene's results as the pipeline lays them out, with two methods: maps, tables and loop frames."""
+    scene = make_scene(base_scene_spec())
+    results = tmp_path / "results"
+    sources = SceneSources(points_truth=results / "points", predictions=results / "predictions",
+                           heldout_truth=results / "heldout", heldout_predictions=results / "heldout_predictions",
+                           metric_tables={m: results / "tables" / f"{m}.csv" for m in ACCURACY_METRICS},
+                           heldout_points=results / "tables" / "heldout_points.csv",
+                           loop_frames=results / "speed" / "loop_frames.npz")
+    rows, heldout_rows = [], []
+    for capture_set, truth_dir, predictions_dir in (("points", sources.points_truth, sources.predictions),
+                                                    ("heldout", sources.heldout_truth, sources.heldout_predictions)):
+        for point, position in scene.positions(capture_set).items():
+            write_exr(truth_dir / f"{point}.exr", fake_panorama(position), position)
+            for k, method in enumerate(METHODS):
+                write_exr(predictions_dir / method / f"{point}.exr", fake_panorama(position) * (1.1 + k), position)
+                scores = {"mse": 10.0 + k, "flip": 0.1 * (k + 1), "lpips": 0.2 * (k + 1)}
+                (rows if capture_set == "points" else heldout_rows).append({"point": point, "method": method, **scores})
+    sources.metric_tables["mse"].parent.mkdir(parents=True)
+    for metric, table in sources.metric_tables.items():
+        pd.DataFrame(rows)[["point", "method", metric]].assign(scene=scene.name).to_csv(table, index=False)
+    pd.DataFrame(heldout_rows).to_csv(sources.heldout_points, index=False)
+    sources.loop_frames.parent.mkdir()
+    frames = np.random.default_rng(0).integers(0, 255, size=(5, 16, 16, 3), dtype=np.uint8)
+    np.savez_compressed(sources.loop_frames, **{name: frames for name in [REALTIME_PROBE, *METHODS]})
+    return scene, Triangulation.build(scene.probes), sources, tmp_path / "viewer"
+
+
+def test_scene_assets_and_page(fake_results):
+    scene, triangulation, sources, viewer = fake_results
+    summary = build_scene_assets(scene, triangulation, METHODS, sources, viewer / "assets" / scene.name)
+    folder = viewer / "assets" / scene.name
+    manifest = json.loads((folder / MANIFEST).read_text())
+    heldout = sorted(scene.positions("heldout"))
+    assert summary["points"] == len(manifest["points"]) == 4 + len(heldout)
+    assert [p["name"] for p in manifest["points"]] == [*POINT_NAMES, *heldout]
+    assert {p["kind"] for p in manifest["points"][:4]} == {"evaluation"}
+    assert {p["kind"] for p in manifest["points"][4:]} == {"heldout"}
+    assert manifest["sources"] == [TRUTH, *METHODS] and manifest["exposure"] == scene.exposure
+    assert manifest["points"][4]["metrics"]["nearest"] == {"mse": 11.0, "flip": 0.2, "lpips": 0.4}
+    assert manifest["edges"] == triangulation_edges(triangulation) and len(manifest["probes"]) == 5
+    assert manifest["loop"] == {"frames": 5, "size": 16, "truth": REALTIME_PROBE, "sheets": [REALTIME_PROBE, *METHODS]}
+    assert manifest["map_size"] == [64, 32]
+    for point in manifest["points"]:
+        for source in manifest["sources"]:
+            assert (folder / "ldr" / source / f"{point['name']}.png").is_file()
+        assert (folder / "error" / "idw" / f"{point['name']}.png").is_file()
+    hdr = json.loads((folder / HDR_SCRIPT).read_text().splitlines()[1].split(" = ", 1)[1].rstrip(";"))
+    assert set(hdr) == {TRUTH, *METHODS} and set(hdr["idw"]) == {p["name"] for p in manifest["points"]}
+    assert hdr["idw"]["A"].startswith("data:image/png;base64,")
+    assert Image.open(folder / "loop" / "idw.jpg").size == (5 * 16, 16)
+
+    build_page([folder], viewer / "index.html")
+    page = (viewer / "assets" / "manifest.js").read_text()
+    scenes = json.loads(page.split(" = ", 1)[1].rstrip(";\n"))["scenes"]
+    assert scenes[0]["base"] == f"assets/{scene.name}" and scenes[0]["name"] == scene.name
+    assert "assets/viewer.js" in (viewer / "index.html").read_text()
+    assert (viewer / "assets" / "viewer.js").stat().st_size > 1000
+
+
+def test_a_missing_score_or_map_is_named(fake_results):
+    scene, triangulation, sources, viewer = fake_results
+    frame = pd.read_csv(sources.heldout_points)
+    dropped = frame["point"].iloc[0]
+    frame[frame["point"] != dropped].to_csv(sources.heldout_points, index=False)
+    with pytest.raises(ViewerError, match=rf"heldout_points.csv: no mse of method 'idw' at point '{dropped}'"):
+        build_scene_assets(scene, triangulation, METHODS, sources, viewer / scene.name)
+    frame.to_csv(sources.heldout_points, index=False)
+    (sources.predictions / "nearest" / "C.exr").unlink()
+    with pytest.raises(ViewerError, match="nearest/C.exr: missing map"):
+        build_scene_assets(scene, triangulation, METHODS, sources, viewer / scene.name)
+    with pytest.raises(ViewerError, match="scene.json: missing"):
+        build_page([viewer / "nowhere"], viewer / "index.html")
+
+
+# ---- the mini run's viewer in a real browser ----
+
+
+@pytest.fixture
+def browser():
+    """Headless Chromium (Debian's chromium and chromium-driver, scripts/setup.sh) with its console logged;
+    WebGL on SwiftShader, the software renderer that a machine without a GPU has."""
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    if not chromium or not driver:
+        pytest.fail("the viewer's browser test needs chromium and chromedriver: run make setup (scripts/setup.sh)")
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1500",
+                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader"):
+        options.add_argument(argument)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    session = webdriver.Chrome(options=options, service=webdriver.ChromeService(driver))
+    yield session
+    session.quit()
+
+
+@pytest.fixture(params=["file", "http"])
+def viewer_url(request, mini_results):
+    """The mini run's viewer, opened from disk, or from `python -m http.server` serving its folder."""
+    page = mini_results / "viewer" / "index.html"
+    if request.param == "file":
+        yield page.resolve().as_uri()
+        return
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"],
+                              cwd=page.parent, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for _ in range(50):
+        with socket.socket() as client:
+            if client.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.1)
+    yield f"http://127.0.0.1:{port}/index.html"
+    server.terminate()
+    server.wait()
+
+
+def element_image(element) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(element.screenshot_as_png)).convert("RGB"), dtype=np.float64)
+
+
+def severe_messages(browser) -> list[str]:
+    return [entry["message"] for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+
+
+@SMOKE_DAG
+@pytest.mark.smoke
+def test_viewer_in_a_browser(mini_results, viewer_url, browser, tmp_path):
+    served = viewer_url.split(":", 1)[0]
+    browser.get(viewer_url)
+    wait = WebDriverWait(browser, 30)
+    caption = browser.find_element(By.ID, "ab-caption")
+    wait.until(lambda _: caption.text.startswith("Showing A: truth at A"))
+
+    # a held-out point: every panel shows that point's files, and its metrics from the held-out table
+    point = browser.find_element(By.CSS_SELECTOR, "#roi .point.heldout")
+    name = point.get_attribute("data-point")
+    point.click()
+    wait.until(lambda _: caption.text.startswith(f"Showing A: truth at {name}"))
+    panels = browser.find_elements(By.CSS_SELECTOR, "#panels .panel")
+    assert len(panels) == 8  # the truth and the 7 methods
+    for panel in panels:
+        source = panel.get_attribute("data-source")
+        images = panel.find_elements(By.TAG_NAME, "img")
+        kinds = ["ldr"] if source == "truth" else ["ldr", "error"]
+        assert [i.get_attribute("src").endswith(f"/{kind}/{source}/{name}.png") for i, kind in zip(images, kinds)] \
+            == [True] * len(kinds)
+        wait.until(lambda _: all(browser.execute_script("return arguments[0].naturalWidth", i) > 0 for i in images))
+    points = pd.read_csv(mini_results / "building" / "tables" / "heldout_points.csv")
+    mse = points.set_index(["point", "method"])["mse"][(name, "cnn1")]
+    assert f"MSE {mse:.1f}" in browser.find_element(By.CSS_SELECTOR, '.panel[data-source="cnn1"] .metrics').text
+
+    # A/B: truth, then cnn1 (the page's default B); the HDR view changes
+    ab = browser.find_element(By.ID, "ab-canvas")
+    truth = element_image(ab)
+    browser.find_element(By.ID, "ab-toggle").click()
+    wait.until(lambda _: caption.text.startswith(f"Showing B: cnn1 at {name}"))
+    assert np.abs(element_image(ab) - truth).mean() > 1
+
+    # exposure: two stops up brightens the HDR view
+    darker = element_image(ab).mean()
+    browser.find_element(By.ID, "exposure").send_keys(Keys.ARROW_RIGHT * 8)
+    wait.until(lambda _: element_image(ab).mean() > darker + 5)
+
+    # the spheres: both drawn with structure, and a drag turns the view
+    sphere = browser.find_element(By.ID, "sphere")
+    before = element_image(sphere)
+    width = before.shape[1]
+    assert before[:, : width // 2].std() > 10 and before[:, width // 2:].std() > 5  # mirror sharper than rough
+    ActionChains(browser).click_and_hold(sphere).move_by_offset(60, 20).release().perform()
+    wait.until(lambda _: np.abs(element_image(sphere) - before).mean() > 1, "the drag did not turn the spheres")
+
+    # the render loop plays: the frame counter and every method's frame move on
+    counter = browser.find_element(By.ID, "loop-frame")
+    first = counter.text
+    loop = browser.find_element(By.ID, "loop")
+    still = element_image(loop)
+    browser.find_element(By.ID, "loop-play").click()
+    wait.until(lambda _: counter.text != first and np.abs(element_image(loop) - still).mean() > 0.5,
+               "the loop's frames did not move on")
+    browser.find_element(By.ID, "loop-play").click()
+    assert len(browser.find_elements(By.CSS_SELECTOR, ".loop-frame")) == 8  # realtime_probe and the 7 methods
+
+    browser.save_screenshot(str(tmp_path / f"viewer_{served}.png"))
+    sphere.screenshot(str(tmp_path / f"sphere_{served}.png"))
+
+    # the volume scene: its tetrahedra's edges projected on x-z
+    Select(browser.find_element(By.ID, "scene")).select_by_value("courtyard")
+    wait.until(lambda _: "projected on x-z" in browser.find_element(By.ID, "map-note").text)
+    wait.until(lambda _: caption.text.startswith("Showing B: cnn1 at A"))
+    assert len(browser.find_elements(By.CSS_SELECTOR, "#roi .edge")) > 22
+    browser.save_screenshot(str(tmp_path / f"viewer_courtyard_{served}.png"))
+    assert severe_messages(browser) == []
