@@ -15,6 +15,7 @@ include: "workflow/rules/engine.smk"
 include: "workflow/rules/stack.smk"
 include: "workflow/rules/study.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/viewer.smk"
 
 
 rule all:
