@@ -13,6 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
+  cnn2_residual: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}  # CNN2 correcting IDW: as cnn2
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, loss: mse+gradient, loss_weight: 0.5}
 compression: {models: [cnn1, cnn2], variants: [int8], pruning: {ratio: 0.25, epochs: 30}}  # pruned too: config/pruning.yaml
 engine: {roughness: [0.0, 0.25, 0.5, 0.75, 1.0], samples: 64}  # GGX chain of A-D maps and the rough sphere

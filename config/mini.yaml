@@ -13,6 +13,7 @@ training:
   mixed_precision: true
   cnn1: {width: 8, fc_out: 64, batch_size: 8, epochs: 3, lr: 0.0005}
   cnn2: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
+  cnn2_residual: {width: 8, fc_out: 64, batch_size: 8, epochs: 2, lr: 0.0005}
   cnn3: {width: 4, batch_size: 8, epochs: 2, lr: 0.002, loss: mse+gradient, loss_weight: 0.5}
 compression: {variants: [int8, pruned], pruning: {epochs: 1}}  # CI covers both compressed variants
 engine: {roughness: [0.0, 0.5, 1.0], samples: 16}
@@ -23,7 +24,7 @@ speed:
 stack_of_planes: {scenes: [courtyard]}  # CI covers the stack-of-planes comparison
 study:  # CI covers a two-setting CNN study (config/study.yaml)
   scenes: [building]
-  models: [cnn2]
+  models: [cnn2, cnn2_residual]
   validation: 0.2
   patience: 1
-  settings: {default: {}, residual_ssim: {residual: true, loss: mse+ssim, loss_weight: 0.2}}
+  settings: {default: {}, ssim_loss: {loss: mse+ssim, loss_weight: 0.2}}

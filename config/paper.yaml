@@ -14,6 +14,7 @@ training:
   mixed_precision: true
   cnn1: {width: 48, fc_out: 384, batch_size: 32, epochs: 16384, lr: 0.0005}
   cnn2: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
+  cnn2_residual: {width: 48, fc_out: 384, batch_size: 16, epochs: 8192, lr: 0.0005}
   cnn3: {width: 24, batch_size: 16, epochs: 2048, lr: 0.001, loss: mse+gradient, loss_weight: 0.5}
 compression: {pruning: {ratio: 0.25, epochs: 1024}}
 evaluation: {bootstrap_samples: 10000}

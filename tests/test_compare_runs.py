@@ -88,7 +88,7 @@ def test_a_local_failed_or_misplaced_job_is_reported():
 
 def test_gpu_rules_of_the_profile():
     assert compare_runs.gpu_rules(REPO / "profiles" / "slurm" / "config.yaml") == {
-        "train", "train_variant", "train_plane", "prune", "speed_scene", "evaluate_variant"}
+        "train", "train_variant", "train_plane", "prune", "speed_scene", "evaluate_variant", "train_study"}
 
 
 def test_the_profile_gives_every_rule_cluster_resources():

@@ -9,7 +9,7 @@ from probeinterp.evaluation.study import describe_changes, study_rows
 from probeinterp.scene.config import ConfigError, study_runs, study_settings, validate_config
 
 SETTINGS = {"default": {}, "epochs_x4": {"epochs_factor": 4}, "narrow": {"width_factor": 0.3},
-            "residual": {"residual": True, "loss": "mse+ssim", "models": ["cnn2"]}}
+            "ssim": {"stages": 3, "loss": "mse+ssim", "models": ["cnn2"]}}
 
 
 def study_config(**study):
@@ -22,15 +22,15 @@ def test_each_setting_changes_only_what_it_names_and_trains_with_the_studys_vali
     assert study_settings(config, "default", base) == base | {"validation": 0.2, "patience": 7}
     assert study_settings(config, "epochs_x4", base)["epochs"] == 4 * base["epochs"]
     assert study_settings(config, "narrow", dict(base, width=5))["width"] == 2  # rounded, at least 1
-    residual = study_settings(config, "residual", base)
-    assert residual["residual"] and residual["loss"] == "mse+ssim" and "models" not in residual
+    ssim = study_settings(config, "ssim", base)
+    assert ssim["stages"] == 3 and ssim["loss"] == "mse+ssim" and "models" not in ssim
     assert study_runs(config) == [("room", s, m) for s in SETTINGS for m in ("cnn1", "cnn2")
                                   if m in SETTINGS[s].get("models", ["cnn1", "cnn2"])]
 
 
 @pytest.mark.parametrize("study, message", [
     ({"scenes": ["forest"]}, "study.scenes: 'forest' is not in scenes"),
-    ({"settings": {"s": {"residual": True}}}, "study.settings.s: cnn1 has no option residual"),
+    ({"models": ["cnn1", "cnn3"], "settings": {"s": {"stages": 3}}}, "study.settings.s: cnn3 has no option stages"),
     ({"settings": {"s": {"models": ["cnn3"]}}}, "study.settings.s.models: 'cnn3' is not in study.models"),
     ({"settings": {"s": {"epochs": 3}}}, "Additional properties are not allowed .'epochs'"),
 ])
@@ -64,13 +64,13 @@ def test_a_row_counts_the_points_where_the_model_beats_idw_and_keeps_the_baselin
 
 def test_changes_read_as_one_cell():
     assert describe_changes({}) == "default"
-    assert describe_changes(SETTINGS["residual"]) == "residual=True, loss=mse+ssim"
+    assert describe_changes(SETTINGS["ssim"]) == "stages=3, loss=mse+ssim"
 
 
 def test_the_study_figure_draws_every_scene_and_setting(tmp_path):
     rows = []
     for scene in ("room", "building"):
-        for setting in ("default", "residual"):
+        for setting in ("default", "ssim"):
             for point_set in ("points", "heldout"):
                 values = {m: float(np.random.default_rng(0).uniform(0.5, 2)) for m in TABLE_METRICS}
                 rows.append({"scene": scene, "setting": setting, "model": "cnn2", "set": point_set, **values,

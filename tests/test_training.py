@@ -258,12 +258,12 @@ def test_stages_beyond_the_papers_or_a_map_too_small_are_named():
         build_model("cnn1", 64, width=8, fc_out=64, stages=6)
     with pytest.raises(ValueError, match="map height 48 must be a multiple of 32"):
         build_model("cnn2", 48, width=8, fc_out=64, stages=5)
-    with pytest.raises(ValueError, match="cnn1 has no option residual"):
-        build_model("cnn1", 32, width=8, fc_out=64, residual=True)
+    with pytest.raises(ValueError, match="cnn3 has no option stages"):
+        build_model("cnn3", 32, width=8, fc_out=64, stages=3)
 
 
 def test_a_residual_cnn2_starts_as_the_idw_blend_of_its_probes_and_keeps_its_detail():
-    model = build_model("cnn2", 32, width=8, fc_out=64, residual=True)
+    model = build_model("cnn2_residual", 32, width=8, fc_out=64)
     probes = torch.rand(4, 3, 3, 32, 64)  # noise: the most detail a map can have
     weights = torch.softmax(torch.rand(4, 3), dim=1)
     blend = (weights[:, :, None, None, None] * probes).sum(dim=1)
@@ -277,10 +277,10 @@ def test_a_residual_cnn2_starts_as_the_idw_blend_of_its_probes_and_keeps_its_det
 
 def test_a_residual_cnn2_trains_and_predicts_through_its_model_file(dataset, tmp_path):
     from probeinterp.methods.cnn import CNNMethod
-    summary = train("cnn2", dataset, tmp_path / "cnn2.pt", width=8, fc_out=64, batch_size=5, epochs=3, lr=1e-3,
-                    threads=1, progress=False, residual=True, stages=4)
-    assert summary["architecture"] == {"residual": True, "stages": 4}
-    method = CNNMethod.load(tmp_path / "cnn2.pt")
+    summary = train("cnn2_residual", dataset, tmp_path / "cnn2r.pt", width=8, fc_out=64, batch_size=5, epochs=3,
+                    lr=1e-3, threads=1, progress=False, stages=4)
+    assert summary["architecture"] == {"stages": 4}
+    method = CNNMethod.load(tmp_path / "cnn2r.pt")
     assert method.model.residual and method.predict(np.zeros(3)).shape == (H, 2 * H, 3)
 
 

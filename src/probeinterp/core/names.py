@@ -1,7 +1,8 @@
 """The names of the models and methods that the tables show, importable without torch: the workflow reads
 them every time it parses the Snakefile, and each job's script imports only what it uses."""
 
-MODELS = ("cnn1", "cnn2", "cnn3")  # the trained networks: methods.registry.MODEL_REGISTRY's keys
+# the trained networks: methods.registry.MODEL_REGISTRY's keys (cnn2_residual: CNN2 correcting the IDW blend)
+MODELS = ("cnn1", "cnn2", "cnn2_residual", "cnn3")
 CNN_METHODS = MODELS
 REPROJECT = "reproject"  # the depth-aware warp of the simplex's probes (methods.reproject.Reprojection)
 IDW = "idw"  # the paper's interpolated reflection probes: the baseline every method is compared with

@@ -9,6 +9,7 @@ workflow's torch-free copy of the registry's keys).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable
 
 import numpy as np
@@ -152,7 +153,9 @@ class Model:
 
 MODEL_REGISTRY = {model.name: model for model in (
     Model("cnn1", CNN1, CoordinateInputs(), ("stages",)),
-    Model("cnn2", CNN2, ProbeInputs(), ("stages", "residual")),
+    Model("cnn2", CNN2, ProbeInputs(), ("stages",)),
+    # a declared deviation from the paper: CNN2 whose output corrects the IDW blend of its probes
+    Model("cnn2_residual", partial(CNN2, residual=True), ProbeInputs(), ("stages",)),
     Model("cnn3", CNN3, ReprojectionInputs()),
 )}
 assert tuple(MODEL_REGISTRY) == MODELS, "core.names.MODELS must list the registry's models, in its order"

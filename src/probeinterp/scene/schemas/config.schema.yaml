@@ -25,13 +25,7 @@ definitions:
       lr: {type: number, exclusiveMinimum: 0, default: 0.0005}
       stages: {type: integer, minimum: 1, maximum: 5, default: 5, description: "x2 steps (the paper's 5): the base grid is the map size / 2^stages (3 at 128 x 64 gives the paper's 16 x 8)"}
   model:
-    description: CNN1 (the paper's network of section 3.1)
-    $ref: "#/definitions/network"
-    unevaluatedProperties: false
-  probe_model:
-    description: CNN2 (the paper's network of section 3.2)
-    properties:
-      residual: {type: boolean, default: false, description: "a declared deviation: predict a correction to the IDW blend of the input probes, starting as IDW"}
+    description: "CNN1 or CNN2 (the paper's networks, sections 3.1 and 3.2), or CNN2 as a correction of the IDW blend (cnn2_residual)"
     $ref: "#/definitions/network"
     unevaluatedProperties: false
   refiner:
@@ -100,7 +94,8 @@ properties:
       checkpoint_every: {type: integer, minimum: 1, default: 10, description: epochs between checkpoints}
       max_loss: {type: number, exclusiveMinimum: 0, default: 1000000, description: stop when the loss (0-255 scale) exceeds this}
       cnn1: {$ref: "#/definitions/model", default: {}}
-      cnn2: {$ref: "#/definitions/probe_model", default: {}}
+      cnn2: {$ref: "#/definitions/model", default: {}}
+      cnn2_residual: {$ref: "#/definitions/model", default: {}}
       cnn3: {$ref: "#/definitions/refiner", default: {}}
   study:
     type: object
@@ -109,7 +104,7 @@ properties:
     description: "the CNN study (config/study.yaml): settings trained beside the default models, each one factor away from the default"
     properties:
       scenes: {type: array, uniqueItems: true, default: [], items: {type: string}, description: scenes of `scenes` it trains on}
-      models: {type: array, uniqueItems: true, default: [cnn1, cnn2], items: {enum: [cnn1, cnn2, cnn3]}}
+      models: {type: array, uniqueItems: true, default: [cnn1, cnn2], items: {enum: [cnn1, cnn2, cnn2_residual, cnn3]}}
       validation: {type: number, minimum: 0, maximum: 0.5, default: 0.15, description: every setting's validation split (training.<model>.validation)}
       patience: {type: integer, minimum: 0, default: 0, description: every setting's early-stopping patience in epochs}
       settings:
@@ -121,13 +116,12 @@ properties:
           additionalProperties: false
           description: "what differs from training.<model>: a factor on its epochs or width, or any of its own keys"
           properties:
-            models: {type: array, uniqueItems: true, items: {enum: [cnn1, cnn2, cnn3]}, description: "only these of the study's models (default: all of them)"}
+            models: {type: array, uniqueItems: true, items: {enum: [cnn1, cnn2, cnn2_residual, cnn3]}, description: "only these of the study's models (default: all of them)"}
             epochs_factor: {type: number, exclusiveMinimum: 0}
             width_factor: {type: number, exclusiveMinimum: 0}
             lr: {type: number, exclusiveMinimum: 0}
             fc_out: {type: integer, minimum: 8}
             stages: {type: integer, minimum: 1, maximum: 5}
-            residual: {type: boolean}
             loss: {enum: [mse, mse+gradient, mse+ssim]}
             loss_weight: {type: number, minimum: 0}
   speed:
@@ -160,7 +154,7 @@ properties:
           required: [scene, model, width, height]
           properties:
             scene: {type: string}
-            model: {enum: [cnn1, cnn2]}
+            model: {enum: [cnn1, cnn2, cnn2_residual]}
             width: {type: integer, minimum: 4}
             height: {type: integer, minimum: 32, multipleOf: 32}
   compression:
@@ -172,7 +166,7 @@ properties:
       models:
         type: array
         uniqueItems: true
-        items: {enum: [cnn1, cnn2]}
+        items: {enum: [cnn1, cnn2, cnn2_residual]}
         default: [cnn1, cnn2]
       variants:
         type: array
@@ -204,8 +198,8 @@ properties:
       prefilter_methods:
         type: array
         uniqueItems: true
-        items: {enum: [cnn1, cnn2, cnn3, reproject, idw, barycentric, nearest]}
-        default: [cnn1, cnn2, cnn3, reproject, idw, barycentric, nearest]
+        items: {enum: [cnn1, cnn2, cnn2_residual, cnn3, reproject, idw, barycentric, nearest]}
+        default: [cnn1, cnn2, cnn2_residual, cnn3, reproject, idw, barycentric, nearest]
         description: methods whose maps at points A-D are prefiltered and written as cube maps
   evaluation:
     type: object

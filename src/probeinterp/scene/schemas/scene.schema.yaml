@@ -144,4 +144,5 @@ properties:
     properties:
       cnn1: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
       cnn2: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
+      cnn2_residual: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
       cnn3: {type: object, additionalProperties: false, properties: {width: {type: integer, minimum: 4}}}
