@@ -22,7 +22,7 @@ from selenium.webdriver.support.ui import WebDriverWait
 
 from probeinterp.core.names import REALTIME_PROBE
 from probeinterp.core.panorama import write_exr
-from probeinterp.evaluation.metrics import ACCURACY_METRICS
+from probeinterp.evaluation.metrics import TABLE_METRICS
 from probeinterp.scene.config import POINT_NAMES
 from probeinterp.scene.triangulation import Triangulation
 from probeinterp.viewer.assets import (
@@ -91,7 +91,7 @@ def fake_results(make_scene, tmp_path):
     results = tmp_path / "results"
     sources = SceneSources(points_truth=results / "points", predictions=results / "predictions",
                            heldout_truth=results / "heldout", heldout_predictions=results / "heldout_predictions",
-                           metric_tables={m: results / "tables" / f"{m}.csv" for m in ACCURACY_METRICS},
+                           metric_tables={m: results / "tables" / f"{m}.csv" for m in TABLE_METRICS},
                            heldout_points=results / "tables" / "heldout_points.csv",
                            loop_frames=results / "speed" / "loop_frames.npz")
     rows, heldout_rows = [], []
@@ -101,7 +101,7 @@ def fake_results(make_scene, tmp_path):
             write_exr(truth_dir / f"{point}.exr", fake_panorama(position), position)
             for k, method in enumerate(METHODS):
                 write_exr(predictions_dir / method / f"{point}.exr", fake_panorama(position) * (1.1 + k), position)
-                scores = {"mse": 10.0 + k, "flip": 0.1 * (k + 1), "lpips": 0.2 * (k + 1)}
+                scores = {"mse": 10.0 + k, "flip": 0.1 * (k + 1), "lpips": 0.2 * (k + 1), "sharpness": 0.5 + k}
                 (rows if capture_set == "points" else heldout_rows).append({"point": point, "method": method, **scores})
     sources.metric_tables["mse"].parent.mkdir(parents=True)
     for metric, table in sources.metric_tables.items():
@@ -124,7 +124,7 @@ def test_scene_assets_and_page(fake_results):
     assert {p["kind"] for p in manifest["points"][:4]} == {"evaluation"}
     assert {p["kind"] for p in manifest["points"][4:]} == {"heldout"}
     assert manifest["sources"] == [TRUTH, *METHODS] and manifest["exposure"] == scene.exposure
-    assert manifest["points"][4]["metrics"]["nearest"] == {"mse": 11.0, "flip": 0.2, "lpips": 0.4}
+    assert manifest["points"][4]["metrics"]["nearest"] == {"mse": 11.0, "flip": 0.2, "lpips": 0.4, "sharpness": 1.5}
     assert manifest["edges"] == triangulation_edges(triangulation) and len(manifest["probes"]) == 5
     assert manifest["loop"] == {"frames": 5, "size": 16, "truth": REALTIME_PROBE, "sheets": [REALTIME_PROBE, *METHODS]}
     assert manifest["map_size"] == [64, 32]

@@ -200,7 +200,7 @@ def get_viewer_scene_inputs(wildcards):
                               point=POINTS),
         "heldout": f"results/{scene}/heldout",
         "heldout_predictions": f"results/{scene}/heldout_predictions",
-        "tables": expand("results/{scene}/tables/{metric}.csv", scene=scene, metric=ACCURACY_METRICS),
+        "tables": expand("results/{scene}/tables/{metric}.csv", scene=scene, metric=TABLE_METRICS),
         "heldout_points": f"results/{scene}/tables/heldout_points.csv",
         "loop_frames": f"results/{scene}/speed/loop_frames.npz",
     }

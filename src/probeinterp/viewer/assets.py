@@ -24,7 +24,7 @@ from ..capture.render import captured_positions
 from ..core.atomic import write_text
 from ..core.names import REALTIME_PROBE
 from ..core.panorama import read_exr, signed_error, to_ldr
-from ..evaluation.metrics import ACCURACY_METRICS
+from ..evaluation.metrics import TABLE_METRICS
 from ..scene.config import POINT_NAMES, TRAINING_POINTS, Scene
 from ..scene.triangulation import Triangulation
 from .rgbe import rgbe_png
@@ -69,12 +69,12 @@ def read_map(path: Path) -> np.ndarray:
 
 
 def point_metrics(sources: SceneSources, methods: list[str], heldout_names: list[str]) -> dict[str, dict]:
-    """point -> method -> {mse, flip, lpips}, from the A-D tables and the held-out points table."""
+    """point -> method -> {mse, flip, lpips, sharpness}, from the A-D tables and the held-out points table."""
     scores: dict[str, dict] = {}
     for metric, table in sources.metric_tables.items():
         add_scores(scores, read_table(table, ["point", "method", metric]), metric, methods, POINT_NAMES, table)
-    heldout = read_table(sources.heldout_points, ["point", "method", *ACCURACY_METRICS])
-    for metric in ACCURACY_METRICS:
+    heldout = read_table(sources.heldout_points, ["point", "method", *TABLE_METRICS])
+    for metric in TABLE_METRICS:
         add_scores(scores, heldout, metric, methods, heldout_names, sources.heldout_points)
     return scores
 

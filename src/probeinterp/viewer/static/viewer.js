@@ -16,7 +16,8 @@ function srgb(linear) {
 }
 
 function formatMetrics(scores) {
-  return `MSE ${scores.mse.toFixed(1)} · FLIP ${scores.flip.toFixed(3)} · LPIPS ${scores.lpips.toFixed(3)}`;
+  return `MSE ${scores.mse.toFixed(1)} · FLIP ${scores.flip.toFixed(3)} · LPIPS ${scores.lpips.toFixed(3)} · ` +
+    `sharpness ${scores.sharpness.toFixed(2)}`;
 }
 
 function pointOf(name) {
