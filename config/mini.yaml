@@ -24,7 +24,7 @@ speed:
 stack_of_planes: {scenes: [courtyard]}  # CI covers the stack-of-planes comparison
 study:  # CI covers a two-setting CNN study (config/study.yaml)
   scenes: [building]
-  models: [cnn2, cnn2_residual]
+  models: [cnn2_residual]
   validation: 0.2
   patience: 1
   settings: {default: {}, ssim_loss: {loss: mse+ssim, loss_weight: 0.2}}
