@@ -20,11 +20,11 @@ mini: $(STAMP)
 # The smoke run's copy is kept in build/smoke: make test-slurm reuses it as its local reference run.
 SMOKE_DIR ?= build/smoke
 
-# The tests of the smoke DAG's one run (tests/test_workflow.py, the browser test of tests/test_viewer.py) form one
-# xdist group, which a worker takes whole; it is collected first (tests/conftest.py), so the unit tests run
-# in the other worker beside the DAG.
+# pytest workers take a test file at a time, so the smoke module's one DAG run (and the viewer's browser test on
+# it, tests/test_workflow.py) stays in one worker; its tests are collected first (tests/conftest.py), so the
+# unit tests run in the other worker beside the DAG.
 test: $(STAMP)
-	PROBEINTERP_SMOKE_DIR=$(SMOKE_DIR) $(VENV)/bin/python -m pytest -q --durations=15 -n $(CORES) --dist loadgroup
+	PROBEINTERP_SMOKE_DIR=$(SMOKE_DIR) $(VENV)/bin/python -m pytest -q --durations=15 -n $(CORES) --dist loadfile
 
 test-slurm: $(STAMP)
 	VENV=$(VENV) SMOKE_DIR=$(SMOKE_DIR) ./scripts/test_slurm.sh

@@ -22,13 +22,10 @@ MINI = ("--configfile", "config/mini.yaml")
 CORES = f"-c{min(os.cpu_count() or 1, 8)}"
 # written into the smoke copy after a complete run: scripts/test_slurm.sh reuses only such a run
 STAMP = ".smoke-complete"
-# Every test of the smoke copy (the mini DAG's run and what reads or re-runs it, in any file) is in this
-# xdist group: make test (--dist loadgroup) runs the group in one worker, so the DAG runs once.
-SMOKE_DAG = pytest.mark.xdist_group("smoke_dag")
 
 
 def pytest_collection_modifyitems(items):
-    """The smoke DAG's tests first: under xdist (make test) its group then starts at once in one worker,
+    """The smoke DAG's tests first: under xdist (make test) its module then starts at once in one worker,
     and the unit tests run in the other beside it instead of after it."""
     items.sort(key=lambda item: item.get_closest_marker("smoke") is None)
 

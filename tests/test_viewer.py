@@ -1,24 +1,13 @@
-"""The comparison viewer: its asset builder (RGBE, the manifest, clear errors) on a small fake results folder,
-and the mini run's viewer in headless Chromium (selenium), opened from file:// and from an HTTP server."""
+"""The comparison viewer's asset builder (RGBE, the manifest, clear errors) on a small fake results folder; the
+mini run's viewer in headless Chromium is tested with the smoke DAG (tests/test_workflow.py)."""
 import io
 import json
-import shutil
-import socket
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SMOKE_DAG, base_scene_spec, fake_panorama
+from conftest import base_scene_spec, fake_panorama
 from PIL import Image
-from selenium import webdriver
-from selenium.webdriver.common.action_chains import ActionChains
-from selenium.webdriver.common.by import By
-from selenium.webdriver.common.keys import Keys
-from selenium.webdriver.support.select import Select
-from selenium.webdriver.support.ui import WebDriverWait
 
 from probeinterp.core.names import REALTIME_PROBE
 from probeinterp.core.panorama import write_exr
@@ -130,8 +119,8 @@ def test_scene_assets_and_page(fake_results):
     assert manifest["map_size"] == [64, 32]
     for point in manifest["points"]:
         for source in manifest["sources"]:
-            assert (folder / "ldr" / source / f"{point['name']}.png").is_file()
-        assert (folder / "error" / "idw" / f"{point['name']}.png").is_file()
+            assert (folder / "ldr" / source / f"{point['name']}.jpg").is_file()
+        assert (folder / "error" / "idw" / f"{point['name']}.jpg").is_file()
     hdr = json.loads((folder / HDR_SCRIPT).read_text().splitlines()[1].split(" = ", 1)[1].rstrip(";"))
     assert set(hdr) == {TRUTH, *METHODS} and set(hdr["idw"]) == {p["name"] for p in manifest["points"]}
     assert hdr["idw"]["A"].startswith("data:image/png;base64,")
@@ -158,124 +147,3 @@ def test_a_missing_score_or_map_is_named(fake_results):
         build_scene_assets(scene, triangulation, METHODS, sources, viewer / scene.name)
     with pytest.raises(ViewerError, match="scene.json: missing"):
         build_page([viewer / "nowhere"], viewer / "index.html")
-
-
-# ---- the mini run's viewer in a real browser ----
-
-
-@pytest.fixture
-def browser():
-    """Headless Chromium (Debian's chromium and chromium-driver, scripts/setup.sh) with its console logged;
-    WebGL on SwiftShader, the software renderer that a machine without a GPU has."""
-    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
-    if not chromium or not driver:
-        pytest.fail("the viewer's browser test needs chromium and chromedriver: run make setup (scripts/setup.sh)")
-    options = webdriver.ChromeOptions()
-    options.binary_location = chromium
-    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1500",
-                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader"):
-        options.add_argument(argument)
-    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    session = webdriver.Chrome(options=options, service=webdriver.ChromeService(driver))
-    yield session
-    session.quit()
-
-
-@pytest.fixture(params=["file", "http"])
-def viewer_url(request, mini_results):
-    """The mini run's viewer, opened from disk, or from `python -m http.server` serving its folder."""
-    page = mini_results / "viewer" / "index.html"
-    if request.param == "file":
-        yield page.resolve().as_uri()
-        return
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    server = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"],
-                              cwd=page.parent, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(50):
-        with socket.socket() as client:
-            if client.connect_ex(("127.0.0.1", port)) == 0:
-                break
-        time.sleep(0.1)
-    yield f"http://127.0.0.1:{port}/index.html"
-    server.terminate()
-    server.wait()
-
-
-def element_image(element) -> np.ndarray:
-    return np.asarray(Image.open(io.BytesIO(element.screenshot_as_png)).convert("RGB"), dtype=np.float64)
-
-
-def severe_messages(browser) -> list[str]:
-    return [entry["message"] for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
-
-
-@SMOKE_DAG
-@pytest.mark.smoke
-def test_viewer_in_a_browser(mini_results, viewer_url, browser, tmp_path):
-    served = viewer_url.split(":", 1)[0]
-    browser.get(viewer_url)
-    wait = WebDriverWait(browser, 30)
-    caption = browser.find_element(By.ID, "ab-caption")
-    wait.until(lambda _: caption.text.startswith("Showing A: truth at A"))
-
-    # a held-out point: every panel shows that point's files, and its metrics from the held-out table
-    point = browser.find_element(By.CSS_SELECTOR, "#roi .point.heldout")
-    name = point.get_attribute("data-point")
-    point.click()
-    wait.until(lambda _: caption.text.startswith(f"Showing A: truth at {name}"))
-    panels = browser.find_elements(By.CSS_SELECTOR, "#panels .panel")
-    assert len(panels) == 8  # the truth and the 7 methods
-    for panel in panels:
-        source = panel.get_attribute("data-source")
-        images = panel.find_elements(By.TAG_NAME, "img")
-        kinds = ["ldr"] if source == "truth" else ["ldr", "error"]
-        assert [i.get_attribute("src").endswith(f"/{kind}/{source}/{name}.png") for i, kind in zip(images, kinds)] \
-            == [True] * len(kinds)
-        wait.until(lambda _: all(browser.execute_script("return arguments[0].naturalWidth", i) > 0 for i in images))
-    points = pd.read_csv(mini_results / "building" / "tables" / "heldout_points.csv")
-    mse = points.set_index(["point", "method"])["mse"][(name, "cnn1")]
-    assert f"MSE {mse:.1f}" in browser.find_element(By.CSS_SELECTOR, '.panel[data-source="cnn1"] .metrics').text
-
-    # A/B: truth, then cnn1 (the page's default B); the HDR view changes
-    ab = browser.find_element(By.ID, "ab-canvas")
-    truth = element_image(ab)
-    browser.find_element(By.ID, "ab-toggle").click()
-    wait.until(lambda _: caption.text.startswith(f"Showing B: cnn1 at {name}"))
-    assert np.abs(element_image(ab) - truth).mean() > 1
-
-    # exposure: two stops up brightens the HDR view
-    darker = element_image(ab).mean()
-    browser.find_element(By.ID, "exposure").send_keys(Keys.ARROW_RIGHT * 8)
-    wait.until(lambda _: element_image(ab).mean() > darker + 5)
-
-    # the spheres: both drawn with structure, and a drag turns the view
-    sphere = browser.find_element(By.ID, "sphere")
-    before = element_image(sphere)
-    width = before.shape[1]
-    assert before[:, : width // 2].std() > 10 and before[:, width // 2:].std() > 5  # mirror sharper than rough
-    ActionChains(browser).click_and_hold(sphere).move_by_offset(60, 20).release().perform()
-    wait.until(lambda _: np.abs(element_image(sphere) - before).mean() > 1, "the drag did not turn the spheres")
-
-    # the render loop plays: the frame counter and every method's frame move on
-    counter = browser.find_element(By.ID, "loop-frame")
-    first = counter.text
-    loop = browser.find_element(By.ID, "loop")
-    still = element_image(loop)
-    browser.find_element(By.ID, "loop-play").click()
-    wait.until(lambda _: counter.text != first and np.abs(element_image(loop) - still).mean() > 0.5,
-               "the loop's frames did not move on")
-    browser.find_element(By.ID, "loop-play").click()
-    assert len(browser.find_elements(By.CSS_SELECTOR, ".loop-frame")) == 8  # realtime_probe and the 7 methods
-
-    browser.save_screenshot(str(tmp_path / f"viewer_{served}.png"))
-    sphere.screenshot(str(tmp_path / f"sphere_{served}.png"))
-
-    # the volume scene: its tetrahedra's edges projected on x-z
-    Select(browser.find_element(By.ID, "scene")).select_by_value("courtyard")
-    wait.until(lambda _: "projected on x-z" in browser.find_element(By.ID, "map-note").text)
-    wait.until(lambda _: caption.text.startswith("Showing B: cnn1 at A"))
-    assert len(browser.find_elements(By.CSS_SELECTOR, "#roi .edge")) > 22
-    browser.save_screenshot(str(tmp_path / f"viewer_courtyard_{served}.png"))
-    assert severe_messages(browser) == []

@@ -1,21 +1,38 @@
-"""The Snakemake DAG on config/mini.yaml, in a scratch copy of the repository.
+"""The Snakemake DAG on config/mini.yaml, in a scratch copy of the repository, and its viewer in a real browser.
 
-The whole mini DAG runs once (`mini_results`, tests/conftest.py; tests/test_viewer.py reads it too); each
-test below checks one part of what it built. With PROBEINTERP_SMOKE_DIR set (make test sets build/smoke), the copy is made there and kept, and
+The whole mini DAG runs once (`mini_results`, tests/conftest.py); each test below checks one part of what it
+built. Every test of the smoke copy is in this module: make test's workers take a module at a time
+(--dist loadfile), so the DAG runs once, in one worker. With PROBEINTERP_SMOKE_DIR set (make test sets build/smoke), the copy is made there and kept, and
 `make test-slurm` uses its results as the local run it compares the SLURM run with.
 """
+import io
 import json
 import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
-from conftest import CORES, MINI, SMOKE_DAG, copy_workflow, run
+from conftest import CORES, MINI, copy_workflow, run
+from PIL import Image
+from selenium import webdriver
+from selenium.webdriver.common.action_chains import ActionChains
+from selenium.webdriver.common.by import By
+from selenium.webdriver.common.keys import Keys
+from selenium.webdriver.support.select import Select
+from selenium.webdriver.support.ui import WebDriverWait
 
-METHODS = {"cnn1", "cnn2", "cnn3", "reproject", "idw", "nearest", "barycentric"}
+from probeinterp.core.names import METHODS as ALL_METHODS
+from probeinterp.core.names import MODELS
+
+METHODS = set(ALL_METHODS)
 PROBES = {"building": 25, "corridor": 25, "courtyard": 22}  # two planar scenes and a volume
 N = len(PROBES)
-pytestmark = SMOKE_DAG  # the tests here share the smoke copy, `workdir`, so they run in the DAG's worker
 
 
 def dry_run_plan(workdir: Path, *configfiles: str) -> str:
@@ -117,17 +134,33 @@ def test_engine_outputs(mini_results):
     assert {"onnxruntime int8", "pruned w6"} <= set(compression["variant"])
     assert (compression["full_total_vs_idw"] > 0).all()
     for scene in PROBES:
-        for model in ("cnn1", "cnn2", "cnn3"):
+        for model in MODELS:
             assert (mini_results / scene / "models" / f"{model}.onnx").stat().st_size > 1000
         for model in ("cnn1", "cnn2"):
             assert (mini_results / scene / "models" / f"{model}_int8.onnx").is_file()
-        assert len(list((mini_results / scene / "prefiltered").glob("*/*.cube.exr"))) == 7 * 4
+        assert len(list((mini_results / scene / "prefiltered").glob("*/*.cube.exr"))) == len(METHODS) * 4
         meshes = json.loads((mini_results / scene / "models" / "probe_meshes" / "reprojection.json").read_text())
         assert len(list((mini_results / scene / "models" / "probe_meshes").glob("*.ply"))) == len(meshes["probes"])
         check = json.loads((mini_results / scene / "models" / "probe_meshes.json").read_text())
         assert check["files"] == PROBES[scene] == len(meshes["probes"])
         assert len(check["probes"]) == (4 if scene == "courtyard" else 3)  # the probes of the simplex checked
         assert all(row["shared_coverage"] >= 0.99 for row in check["probes"])
+
+
+@pytest.mark.smoke
+def test_cnn_study_paper_comparison_and_sharpness(mini_results):
+    study = pd.read_csv(mini_results / "tables" / "cnn_study.csv")  # config/mini.yaml: 2 settings of cnn2_residual
+    assert len(study) == 2 * 2 and set(study["setting"]) == {"default", "ssim_loss"} and set(study["set"]) == {
+        "points", "heldout"}
+    assert study[["mse", "lpips", "sharpness", "idw_mse", "noise_floor_lpips", "wall_s"]].notna().all().all()
+    assert (study["epochs_trained"] <= study["epochs"]).all() and (study["best_epoch"] <= study["epochs_trained"]).all()
+    assert (mini_results / "figures" / "cnn_study.png").stat().st_size > 10_000
+    paper = pd.read_csv(mini_results / "tables" / "paper_comparison.csv")
+    assert set(paper["scene"]) == {"building", "corridor"}  # courtyard has no counterpart in the paper
+    assert len(paper) == 2 * 4 * 2 * 2 and paper["our_ratio"].notna().all()
+    sharpness = pd.read_csv(mini_results / "tables" / "sharpness.csv")
+    floor = sharpness[sharpness["method"] == "noise_floor"]["sharpness"]
+    assert sharpness["sharpness"].ge(0).all() and floor.between(0.5, 2).all()
 
 
 @pytest.mark.smoke
@@ -214,3 +247,123 @@ def capture_jobs(plan: str) -> set[str]:
 def test_a_config_edit_recaptures_only_the_sets_it_affects(mini_results, workdir, edit, affected):
     (workdir / "edit.yaml").write_text(edit + "\n")
     assert capture_jobs(dry_run_plan(workdir, "edit.yaml")) == {f"{s}/{c}" for s in PROBES for c in affected}
+
+
+# ---- the mini run's viewer in a real browser ----
+
+
+@pytest.fixture
+def browser():
+    """Headless Chromium (Debian's chromium and chromium-driver, scripts/setup.sh) with its console logged;
+    WebGL on SwiftShader, the software renderer that a machine without a GPU has."""
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    if not chromium or not driver:
+        pytest.fail("the viewer's browser test needs chromium and chromedriver: run make setup (scripts/setup.sh)")
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for argument in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1500",
+                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader"):
+        options.add_argument(argument)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    session = webdriver.Chrome(options=options, service=webdriver.ChromeService(driver))
+    yield session
+    session.quit()
+
+
+@pytest.fixture(params=["file", "http"])
+def viewer_url(request, mini_results):
+    """The mini run's viewer, opened from disk, or from `python -m http.server` serving its folder."""
+    page = mini_results / "viewer" / "index.html"
+    if request.param == "file":
+        yield page.resolve().as_uri()
+        return
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "http.server", str(port), "--bind", "127.0.0.1"],
+                              cwd=page.parent, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for _ in range(50):
+        with socket.socket() as client:
+            if client.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.1)
+    yield f"http://127.0.0.1:{port}/index.html"
+    server.terminate()
+    server.wait()
+
+
+def element_image(element) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(element.screenshot_as_png)).convert("RGB"), dtype=np.float64)
+
+
+def severe_messages(browser) -> list[str]:
+    return [entry["message"] for entry in browser.get_log("browser") if entry["level"] == "SEVERE"]
+
+
+@pytest.mark.smoke
+def test_viewer_in_a_browser(mini_results, viewer_url, browser, tmp_path):
+    served = viewer_url.split(":", 1)[0]
+    browser.get(viewer_url)
+    wait = WebDriverWait(browser, 30)
+    caption = browser.find_element(By.ID, "ab-caption")
+    wait.until(lambda _: caption.text.startswith("Showing A: truth at A"))
+
+    # a held-out point: every panel shows that point's files, and its metrics from the held-out table
+    point = browser.find_element(By.CSS_SELECTOR, "#roi .point.heldout")
+    name = point.get_attribute("data-point")
+    point.click()
+    wait.until(lambda _: caption.text.startswith(f"Showing A: truth at {name}"))
+    panels = browser.find_elements(By.CSS_SELECTOR, "#panels .panel")
+    assert len(panels) == 1 + len(ALL_METHODS)  # the truth and every method
+    for panel in panels:
+        source = panel.get_attribute("data-source")
+        images = panel.find_elements(By.TAG_NAME, "img")
+        kinds = ["ldr"] if source == "truth" else ["ldr", "error"]
+        assert [i.get_attribute("src").endswith(f"/{kind}/{source}/{name}.jpg") for i, kind in zip(images, kinds)] \
+            == [True] * len(kinds)
+        wait.until(lambda _: all(browser.execute_script("return arguments[0].naturalWidth", i) > 0 for i in images))
+    points = pd.read_csv(mini_results / "building" / "tables" / "heldout_points.csv")
+    mse = points.set_index(["point", "method"])["mse"][(name, "cnn1")]
+    assert f"MSE {mse:.1f}" in browser.find_element(By.CSS_SELECTOR, '.panel[data-source="cnn1"] .metrics').text
+
+    # A/B: truth, then cnn1 (the page's default B); the HDR view changes
+    ab = browser.find_element(By.ID, "ab-canvas")
+    truth = element_image(ab)
+    browser.find_element(By.ID, "ab-toggle").click()
+    wait.until(lambda _: caption.text.startswith(f"Showing B: cnn1 at {name}"))
+    assert np.abs(element_image(ab) - truth).mean() > 1
+
+    # exposure: two stops up brightens the HDR view
+    darker = element_image(ab).mean()
+    browser.find_element(By.ID, "exposure").send_keys(Keys.ARROW_RIGHT * 8)
+    wait.until(lambda _: element_image(ab).mean() > darker + 5)
+
+    # the spheres: both drawn with structure, and a drag turns the view
+    sphere = browser.find_element(By.ID, "sphere")
+    before = element_image(sphere)
+    width = before.shape[1]
+    assert before[:, : width // 2].std() > 10 and before[:, width // 2:].std() > 5  # mirror sharper than rough
+    ActionChains(browser).click_and_hold(sphere).move_by_offset(60, 20).release().perform()
+    wait.until(lambda _: np.abs(element_image(sphere) - before).mean() > 1, "the drag did not turn the spheres")
+
+    # the render loop plays: the frame counter and every method's frame move on
+    counter = browser.find_element(By.ID, "loop-frame")
+    first = counter.text
+    loop = browser.find_element(By.ID, "loop")
+    still = element_image(loop)
+    browser.find_element(By.ID, "loop-play").click()
+    wait.until(lambda _: counter.text != first and np.abs(element_image(loop) - still).mean() > 0.5,
+               "the loop's frames did not move on")
+    browser.find_element(By.ID, "loop-play").click()
+    assert len(browser.find_elements(By.CSS_SELECTOR, ".loop-frame")) == 1 + len(ALL_METHODS)  # and realtime_probe
+
+    browser.save_screenshot(str(tmp_path / f"viewer_{served}.png"))
+    sphere.screenshot(str(tmp_path / f"sphere_{served}.png"))
+
+    # the volume scene: its tetrahedra's edges projected on x-z
+    Select(browser.find_element(By.ID, "scene")).select_by_value("courtyard")
+    wait.until(lambda _: "projected on x-z" in browser.find_element(By.ID, "map-note").text)
+    wait.until(lambda _: caption.text.startswith("Showing B: cnn1 at A"))
+    assert len(browser.find_elements(By.CSS_SELECTOR, "#roi .edge")) > 22
+    browser.save_screenshot(str(tmp_path / f"viewer_courtyard_{served}.png"))
+    assert severe_messages(browser) == []

@@ -5,7 +5,7 @@ render loop's mirror-sphere frames as one sprite sheet per method, and a manifes
 triangulation's edges, the points with their metrics.
 
 Layout under a scene's folder (static/viewer.js builds these paths):
-  ldr/<source>/<point>.png, error/<method>/<point>.png, loop/<method>.jpg, hdr.js, scene.json
+  ldr/<source>/<point>.jpg, error/<method>/<point>.jpg, loop/<method>.jpg, hdr.js, scene.json
 where <source> is `truth` or a method.
 """
 from __future__ import annotations
@@ -51,14 +51,16 @@ class SceneSources:
     loop_frames: Path
 
 
-LOOP_QUALITY = 90  # the loop's sheets as JPEG: a tenth of the PNG's size, what keeps the viewer small
+# previews, error maps and the loop's sheets as JPEG: a third of the PNGs' size or less, what keeps the default's
+# viewer under 50 MB; the exposure control and the spheres use the exact HDR maps (hdr.js)
+JPEG_QUALITY = 90
 LOOP_SIZE = 64  # and frames larger than this many pixels box-filtered down to it (the default's 128: a quarter)
 
 
 def write_image(path: Path, image: np.ndarray) -> None:
-    """An uint8 image as PNG (lossless, the maps) or JPEG (the loop's frames), by the path's suffix."""
+    """An uint8 image as JPEG or PNG, by the path's suffix."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    options = {"quality": LOOP_QUALITY} if path.suffix == ".jpg" else {"optimize": True}
+    options = {"quality": JPEG_QUALITY} if path.suffix == ".jpg" else {"optimize": True}
     Image.fromarray(image).save(path, **options)
 
 
@@ -156,7 +158,7 @@ def build_scene_assets(scene: Scene, triangulation: Triangulation, methods: list
         truth = read_map(truth_dir / f"{point}.exr")
         map_size = (truth.shape[1], truth.shape[0])
         truth_ldr = to_ldr(truth, scene.exposure)
-        write_image(out_dir / "ldr" / TRUTH / f"{point}.png", truth_ldr)
+        write_image(out_dir / "ldr" / TRUTH / f"{point}.jpg", truth_ldr)
         hdr_maps.setdefault(TRUTH, {})[point] = data_url(rgbe_png(truth))
         for method in methods:
             path = predictions_dir / method / f"{point}.exr"
@@ -164,8 +166,8 @@ def build_scene_assets(scene: Scene, triangulation: Triangulation, methods: list
             if prediction.shape != truth.shape:
                 raise ViewerError(f"{path}: shape {prediction.shape}, the truth's is {truth.shape}")
             ldr = to_ldr(prediction, scene.exposure)
-            write_image(out_dir / "ldr" / method / f"{point}.png", ldr)
-            write_image(out_dir / "error" / method / f"{point}.png", signed_error(ldr, truth_ldr))
+            write_image(out_dir / "ldr" / method / f"{point}.jpg", ldr)
+            write_image(out_dir / "error" / method / f"{point}.jpg", signed_error(ldr, truth_ldr))
             hdr_maps.setdefault(method, {})[point] = data_url(rgbe_png(prediction))
     # a script, not JSON: a page opened from file:// may not fetch() files beside it, but it may load scripts
     write_text(out_dir / HDR_SCRIPT, "window.PROBE_VIEWER_HDR = window.PROBE_VIEWER_HDR || {};\n"

@@ -137,12 +137,12 @@ function updatePanels() {
   const scene = state.scene, point = pointOf(state.point);
   for (const figure of $("panels").children) {
     const source = figure.dataset.source;
-    figure.querySelector(".ldr").src = `${scene.base}/ldr/${source}/${point.name}.png`;
+    figure.querySelector(".ldr").src = `${scene.base}/ldr/${source}/${point.name}.jpg`;
     if (source === "truth") {
       figure.querySelector(".metrics").textContent = point.kind === "heldout" ? "held-out point" :
         (point.in_training_set ? "in the training set" : "outside the training set");
     } else {
-      figure.querySelector(".error").src = `${scene.base}/error/${source}/${point.name}.png`;
+      figure.querySelector(".error").src = `${scene.base}/error/${source}/${point.name}.jpg`;
       figure.querySelector(".metrics").textContent = formatMetrics(point.metrics[source]);
     }
   }
