@@ -29,6 +29,7 @@ from selenium.webdriver.support.ui import WebDriverWait
 
 from probeinterp.core.names import METHODS as ALL_METHODS
 from probeinterp.core.names import MODELS
+from probeinterp.evaluation.metrics import ACCURACY_METRICS
 
 METHODS = set(ALL_METHODS)
 PROBES = {"building": 25, "corridor": 25, "courtyard": 22}  # two planar scenes and a volume
@@ -102,8 +103,9 @@ def test_accuracy_tables(mini_results):
 def test_heldout_tables(mini_results):
     heldout = pd.read_csv(mini_results / "tables" / "heldout.csv")
     assert heldout.loc[heldout["metric"] == "lpips", ["mean", "ci95_low", "ci95_high"]].notna().all().all()
-    paired = heldout[heldout["method"].isin(METHODS - {"idw"})]
-    assert len(paired) == N * 6 * 3 and paired[["vs_idw_mean", "vs_idw_ci95_low", "vs_idw_ci95_high"]].notna().all().all()
+    # every method but IDW against IDW, in each lower-is-better metric (sharpness has no better side of IDW's)
+    paired = heldout[heldout["method"].isin(METHODS - {"idw"}) & heldout["metric"].isin(ACCURACY_METRICS)]
+    assert len(paired) == N * (len(METHODS) - 1) * len(ACCURACY_METRICS) and paired[["vs_idw_mean", "vs_idw_ci95_low", "vs_idw_ci95_high"]].notna().all().all()
     assert (paired["points_better"] + paired["points_worse"] <= paired["points"]).all()
     assert set(heldout["method"]) == METHODS | {"noise_floor"}
 
@@ -111,8 +113,8 @@ def test_heldout_tables(mini_results):
 @pytest.mark.smoke
 def test_training_tables(mini_results):
     loss = pd.read_csv(mini_results / "tables" / "loss.csv")
-    assert len(loss) == N * 3 and (loss["last_loss"] > 0).all()
-    assert len(pd.read_csv(mini_results / "tables" / "training_time.csv")) == N * 3
+    assert len(loss) == N * len(MODELS) and (loss["last_loss"] > 0).all()
+    assert len(pd.read_csv(mini_results / "tables" / "training_time.csv")) == N * len(MODELS)
     assert (mini_results / "building" / "reprojected.npz").is_file()
 
 
@@ -293,6 +295,8 @@ def viewer_url(request, mini_results):
 
 
 def element_image(element) -> np.ndarray:
+    """What the element shows, scrolled into the window first (a screenshot is cut to the visible part)."""
+    element.parent.execute_script("arguments[0].scrollIntoView({block: 'center'})", element)
     return np.asarray(Image.open(io.BytesIO(element.screenshot_as_png)).convert("RGB"), dtype=np.float64)
 
 
