@@ -14,32 +14,26 @@ have_llvm() {
   done
   return 1
 }
-# root, or sudo without a password: prints the prefix that apt-get needs, or fails
-as_root() {
-  if [ "$(id -u)" = 0 ]; then echo ""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then echo "sudo"; else
-    return 1
+# Install Debian packages ($2...) for $1 (what needs them) as root, or with sudo without a password; without
+# either, say which command to run and stop. $HINT: an alternative to installing, named in that message.
+apt_install() {
+  local why=$1 SUDO
+  shift
+  if [ "$(id -u)" = 0 ]; then SUDO=""; elif command -v sudo >/dev/null && sudo -n true 2>/dev/null; then SUDO="sudo"; else
+    echo "setup: $why needs $*, and I cannot install it without root." >&2
+    echo "setup: run 'sudo apt-get install $*'${HINT:+ ($HINT)}, then retry." >&2
+    exit 1
   fi
+  echo "setup: installing $* for $why"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "$@" >/dev/null
 }
 if ! have_llvm; then
-  if ! SUDO=$(as_root); then
-    echo "setup: Mitsuba's llvm_ad_rgb variant needs libLLVM >= 17, and I cannot install it without root." >&2
-    echo "setup: run 'sudo apt-get install libllvm19' (or set DRJIT_LIBLLVM_PATH to a libLLVM.so >= 17), then retry." >&2
-    exit 1
-  fi
-  echo "setup: installing libllvm19 for Mitsuba's LLVM backend"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq libllvm19 >/dev/null
+  HINT="or set DRJIT_LIBLLVM_PATH to a libLLVM.so >= 17" apt_install "Mitsuba's llvm_ad_rgb variant (libLLVM >= 17)" libllvm19
 fi
-# tests/test_viewer.py opens the viewer in headless Chromium through selenium and Debian's chromedriver
+# tests/test_workflow.py opens the viewer in headless Chromium through selenium and Debian's chromedriver
 if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
-  if ! SUDO=$(as_root); then
-    echo "setup: the viewer's browser test needs chromium and chromium-driver, and I cannot install them without root." >&2
-    echo "setup: run 'sudo apt-get install chromium chromium-driver', then retry." >&2
-    exit 1
-  fi
-  echo "setup: installing chromium and chromium-driver for the viewer's browser test"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
+  apt_install "the viewer's browser test" chromium chromium-driver
 fi
 
 VENV="${VIRTUAL_ENV:-.venv}"
