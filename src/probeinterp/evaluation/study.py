@@ -80,9 +80,11 @@ def describe_changes(setting: dict) -> str:
 def study_table(runs: list[dict], settings: dict[str, dict]) -> pd.DataFrame:
     """The study's table from its runs: each {scene, setting, model, scores (csv path), summary (json path),
     point_tables ({metric: csv path}), heldout_points (csv path)}."""
-    rows = []
+    rows, baselines = [], {}  # a scene's baselines are read once, for all its runs
     for run in runs:
-        baselines = baseline_scores(run["point_tables"], run["heldout_points"])
-        rows += study_rows(run["scene"], run["setting"], run["model"], pd.read_csv(run["scores"]), baselines,
-                           json.loads(Path(run["summary"]).read_text()), describe_changes(settings[run["setting"]]))
+        if run["scene"] not in baselines:
+            baselines[run["scene"]] = baseline_scores(run["point_tables"], run["heldout_points"])
+        rows += study_rows(run["scene"], run["setting"], run["model"], pd.read_csv(run["scores"]),
+                           baselines[run["scene"]], json.loads(Path(run["summary"]).read_text()),
+                           describe_changes(settings[run["setting"]]))
     return pd.DataFrame(rows)

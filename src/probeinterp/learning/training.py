@@ -182,7 +182,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     call with the same settings, so a killed run resumes where it stopped. A non-finite loss, or one above
     `max_loss` (reported scale), stops training with TrainingError. `padding` is how convolutions pad
     across the longitude seam (methods.networks.PADDINGS; the paper's zeros by default); `architecture`, the
-    model's own options (methods.registry.Model.architecture: stages, residual). CNN3 also reads the warp
+    model's own options (methods.registry.Model.architecture: stages). CNN3 also reads the warp
     features packed by dataset.pack_reprojected (`reprojected_path`). `loss` (LOSS_TERMS) adds `loss_weight`
     times a term against blur to the MSE; the reported loss stays the MSE.
 
