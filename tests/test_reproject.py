@@ -55,17 +55,13 @@ def geometry_of(boxes, probes=PROBES, height=H) -> ProbeGeometry:
 
 
 def reproject(geometry, query, weights=(1 / 3, 1 / 3, 1 / 3)):
-    probes = np.arange(len(geometry.positions))
-    weights = np.asarray(weights)
-    idw = torch.tensordot(torch.tensor(weights, dtype=torch.float32),
-                          geometry.colours.view(-1, geometry.height, geometry.width, 3), dims=1)
-    return warp(geometry, probes, weights, query, idw)
+    return warp(geometry, np.arange(len(geometry.positions)), np.asarray(weights), query)
 
 
 def test_a_probe_at_the_query_reproduces_itself():
     geometry = geometry_of([ROOM])
     result = reproject(geometry, PROBES[1], weights=(0.0, 1.0, 0.0))
-    error = np.abs(result.result.numpy() - cast(PROBES[1], [ROOM])[0]).max(axis=-1)
+    error = np.abs(result.result - cast(PROBES[1], [ROOM])[0]).max(axis=-1)
     assert not result.hole.any()
     # exact, except where another probe's mesh, a chord across a concave corner of the room, stands more
     # than AGREE_STEPS pixel angles in front of the corner: there it is the nearest surface (1 pixel here)
@@ -77,14 +73,14 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
     query = np.array([0.3, 1.2, -0.4])  # lower than the probes and between them: every wall moves
     truth = cast(query, [ROOM])[0]
     result = reproject(geometry, query)
-    error = np.abs(result.result.numpy() - truth).mean()
-    idw_error = np.abs(result.plain.numpy() - truth).mean()
-    assert result.hole.float().mean() < 0.01
+    error = np.abs(result.result - truth).mean()
+    idw_error = np.abs(result.plain - truth).mean()
+    assert result.hole.mean() < 0.01
     assert error < 0.005 and error < 0.05 * idw_error, (error, idw_error)
     # the nearest surface is at the true distance (walls are planes), except near the room's edges and
     # corners, where the meshes are chords of the corner
     true_depth = cast(query, [ROOM])[1]
-    relative = np.abs(result.depth.numpy() / true_depth - 1)
+    relative = np.abs(result.depth / true_depth - 1)
     assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.1
 
 
@@ -97,16 +93,16 @@ def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
     query = np.array([1.5, 1.5, 0.5])
     truth, depth, normals = cast(query, [box])
     result = reproject(geometry, query)
-    hole = result.hole.numpy()
+    hole = result.hole
     assert hole.any()
     assert np.isinf(depth[hole]).all()  # holes are where the truth sees sky: behind the box from every probe
-    np.testing.assert_allclose(result.result.numpy()[hole], result.plain.numpy()[hole])
+    np.testing.assert_allclose(result.result[hole], result.plain[hole])
     # the face the probes saw (facing -z) is drawn where the query sees it, with its own texture; the face
     # facing +x, which no probe saw, cannot be (the probes' sky shows there: a limitation of any warp)
     front = np.isfinite(depth) & (normals[..., 2] < -0.5)
-    drawn = np.isfinite(result.depth.numpy())
+    drawn = np.isfinite(result.depth)
     assert front.sum() > 20 and (front & drawn).sum() >= 0.9 * front.sum()  # silhouette pixels may miss
-    assert np.abs(result.result.numpy()[front & drawn] - truth[front & drawn]).mean() < 0.02
+    assert np.abs(result.result[front & drawn] - truth[front & drawn]).mean() < 0.02
 
 
 def test_a_thin_object_survives_as_point_splats():
@@ -116,7 +112,7 @@ def test_a_thin_object_survives_as_point_splats():
     query = np.array([0.0, 1.5, -0.5])
     _, depth, _ = cast(query, [ROOM, pole])
     on_pole = depth < 5.0
-    warped = reproject(geometry, query).depth.numpy()
+    warped = reproject(geometry, query).depth
     assert on_pole.any() and (warped[on_pole] < 5.5).mean() > 0.5
 
 

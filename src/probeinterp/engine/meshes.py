@@ -14,7 +14,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ..core.atomic import atomic_path, write_text
 from ..core.panorama import DEPTH_CONVENTION, pixel_directions, read_exr
@@ -63,8 +62,8 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
 
 
 def _mesh(mi, geometry: ProbeGeometry, k: int):
-    mesh = mitsuba_mesh(mi, geometry.points[k].numpy(), geometry.triangles(k), f"probe{k}")
-    mesh.add_attribute("vertex_color", 3, mi.Float(geometry.colours[k].numpy().ravel()))
+    mesh = mitsuba_mesh(mi, geometry.points[k], geometry.triangles(k), f"probe{k}")
+    mesh.add_attribute("vertex_color", 3, mi.Float(geometry.colours[k].ravel()))
     return mesh
 
 
@@ -111,17 +110,16 @@ def check_probe_meshes(reprojection: Reprojection, out_dir: str | Path, position
     MAX_RELATIVE_DIFFERENCE or below MIN_SHARED_COVERAGE; returns the measured differences."""
     geometry = reprojection.geometry
     probes, _, position = reprojection.prepare(position)
-    query = torch.as_tensor(np.asarray(position, dtype=np.float64))
-    mesh_views = [geometry.cast(int(k), query)[1:] for k in probes]  # (depth, colour); +inf depth: no hit
+    mesh_views = [geometry.cast(int(k), position)[1:] for k in probes]  # (depth, colour); +inf depth: no hit
     paths = [Path(out_dir) / f"{reprojection.triangulation.ids[int(k)]}.ply" for k in probes]
     renders = render_meshes(paths, position, geometry.height)
     rows = []
     for k, path, render, (depth, colour) in zip(probes, paths, renders, mesh_views):
-        ours = np.isfinite(depth.numpy())
+        ours = np.isfinite(depth)
         theirs = np.isfinite(render).all(axis=-1).reshape(-1)
         both = ours & theirs
         shared = both.sum() / max(1, (ours | theirs).sum())
-        warped = colour.numpy()[both]
+        warped = colour[both]
         diff = np.abs(warped - render.reshape(-1, 3)[both]).mean() if both.any() else 0.0
         scale = max(float(warped.mean()) if both.any() else 1.0, 1e-6)
         rows.append({"probe": path.stem, "pixels": int(both.sum()), "shared_coverage": float(shared),

@@ -82,7 +82,7 @@ def _(method: Reprojection, height: int, seed: int = 0) -> Reprojection:
     depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
     normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
     maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
-    return Reprojection(ProbeGeometry(maps, depths, normals, g.positions.numpy()), method.triangulation,
+    return Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation,
                         f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})")
 
 

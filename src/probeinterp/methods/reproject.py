@@ -17,12 +17,13 @@ of the probes with the same weights.
 """
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+import operator
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ..core.encoding import encode, to_unit
 from ..core.names import REPROJECT
@@ -58,18 +59,55 @@ EDGE_FADE = 0.05
 OCCLUSION_FADE = 0.1
 
 
-@dataclass
 class Warp:
-    """One query's reprojection: per-probe warped radiance and visibility, and the blended map.
+    """One query's reprojection: per-probe warped radiance and visibility, and the blended map, as numpy
+    arrays (h, w, ...) at the query's resolution, the probe axis first. Dr.Jit computes each when it is first
+    read: a method's `run` reads only `result`; `evaluate` computes them all in one kernel (they share the
+    visibility terms) before several are read."""
 
-    All maps are (height, width, ...) at the query's resolution; the probe axis comes first."""
+    def __init__(self, height: int, width: int, values: dict):
+        self.height, self.width, self._values = height, width, values
 
-    colours: torch.Tensor     # (k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)
-    visibility: torch.Tensor  # (k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it
-    depth: torch.Tensor       # (h, w) distance from the query to the nearest visible surface (+inf: sky or hole)
-    hole: torch.Tensor        # (h, w) no probe covers the pixel: filled from the plain blend
-    plain: torch.Tensor       # (h, w, 3) the probes' plain blend with the same weights, the hole fill
-    result: torch.Tensor      # (h, w, 3) the reprojected map, linear HDR
+    def evaluate(self) -> "Warp":
+        _, dr = mitsuba()
+        dr.eval(*self._values["colours"], *self._values["visibility"],
+                *(self._values[name] for name in ("depth", "hole", "plain", "result")))
+        return self
+
+    def _read(self, value) -> np.ndarray:
+        _, dr = mitsuba()
+        flat = dr.ravel(value).numpy()  # Color3f: interleaved r g b per pixel
+        return flat.reshape(self.height, self.width, *(() if len(flat) == self.height * self.width else (-1,)))
+
+    @cached_property
+    def colours(self) -> np.ndarray:
+        """(k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)."""
+        return np.stack([self._read(c) for c in self._values["colours"]])
+
+    @cached_property
+    def visibility(self) -> np.ndarray:
+        """(k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it."""
+        return np.stack([self._read(v) for v in self._values["visibility"]])
+
+    @cached_property
+    def depth(self) -> np.ndarray:
+        """(h, w) distance from the query to the nearest visible surface (+inf: sky or hole)."""
+        return self._read(self._values["depth"])
+
+    @cached_property
+    def hole(self) -> np.ndarray:
+        """(h, w) bool: no probe covers the pixel, so it is filled from the plain blend."""
+        return self._read(self._values["hole"])
+
+    @cached_property
+    def plain(self) -> np.ndarray:
+        """(h, w, 3) the probes' plain blend with the same weights, the hole fill."""
+        return self._read(self._values["plain"])
+
+    @cached_property
+    def result(self) -> np.ndarray:
+        """(h, w, 3) the reprojected map, linear HDR."""
+        return self._read(self._values["result"])
 
 
 class ProbeGeometry:
@@ -78,29 +116,28 @@ class ProbeGeometry:
     def arrays(self) -> dict[str, np.ndarray]:
         """What rebuilds this geometry (ProbeGeometry(**arrays)): for a model file that predicts anywhere."""
         n = len(self.depths)
-        return {"maps": self.colours.numpy().reshape(n, self.height, self.width, 3),
+        return {"maps": self.colours.reshape(n, self.height, self.width, 3),
                 "depths": self.depths.reshape(n, self.height, self.width),
                 "normals": self.normals.reshape(n, self.height, self.width, 3),
-                "positions": self.positions.numpy()}
+                "positions": self.positions}
 
     def __init__(self, maps: np.ndarray, depths: np.ndarray, normals: np.ndarray, positions: np.ndarray):
         """maps (n, h, w, 3) linear radiance, depths (n, h, w) radial (+inf: escaped), normals (n, h, w, 3),
         positions (n, 3) the capture positions."""
         n, h, w, _ = maps.shape
         self.height, self.width = h, w
-        self.positions = torch.as_tensor(np.asarray(positions, dtype=np.float64))
-        directions = pixel_directions(h, w).reshape(1, h * w, 3)
-        self.directions = torch.from_numpy(directions[0].astype(np.float32))
+        self.positions = np.asarray(positions, dtype=np.float64)
+        self.directions = pixel_directions(h, w).reshape(h * w, 3)
         depths = np.asarray(depths, dtype=np.float64).reshape(n, h * w)
-        self.valid = torch.from_numpy(np.isfinite(depths))
+        self.valid = np.isfinite(depths)
         self.depths, self.normals = depths.astype(np.float32), np.asarray(normals, dtype=np.float32)
-        points = np.asarray(positions, dtype=np.float64)[:, None] + np.where(np.isfinite(depths), depths, 0)[..., None] * directions
-        self.points = torch.from_numpy(points)  # float64: points 1 km from the origin keep millimetres
-        self.colours = torch.from_numpy(np.ascontiguousarray(maps, dtype=np.float32).reshape(n, h * w, 3))
-        # the meshes are cast in float32 relative to the probes' centre: millimetres a kilometre away
-        self.origin = self.positions.mean(dim=0)
-        self._casters: list | None = None
-        self._splat_pixels: list[torch.Tensor] = []
+        # float64: points 1 km from the origin keep millimetres
+        self.points = self.positions[:, None] + np.where(self.valid, depths, 0)[..., None] * self.directions
+        self.colours = np.ascontiguousarray(maps, dtype=np.float32).reshape(n, h * w, 3)
+        # the meshes are cast, and the splats projected, in float32 relative to the probes' centre:
+        # millimetres a kilometre away
+        self.origin = self.positions.mean(axis=0)
+        self._views: list[ProbeView] | None = None
         self._triangles: dict[int, np.ndarray] = {}
 
     def triangles(self, k: int) -> np.ndarray:
@@ -108,87 +145,126 @@ class ProbeGeometry:
         and the mesh export both use them."""
         if k not in self._triangles:
             h, w = self.height, self.width
-            self._triangles[k] = mesh_triangles(self.positions[k].numpy(), self.points[k].numpy().reshape(h, w, 3),
+            self._triangles[k] = mesh_triangles(self.positions[k], self.points[k].reshape(h, w, 3),
                                                 self.depths[k].reshape(h, w).astype(np.float64),
                                                 self.normals[k].reshape(h, w, 3).astype(np.float64))
         return self._triangles[k]
 
-    def cast(self, k: int, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def view(self, k: int) -> "ProbeView":
+        """Probe k's mesh, BVH and point splats (every probe's built at once, so that no query pays for one)."""
+        if self._views is None:
+            self._views = [ProbeView(self, k) for k in range(len(self.positions))]
+        return self._views[k]
+
+    def cast(self, k: int, query) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
-        k's mesh (MeshCaster.cast: first hits, or the probe's sky at infinity)."""
-        self._build()
-        return self._casters[k].cast(query - self.origin)
+        k's mesh alone (MeshCaster.cast: first hits, or the probe's sky at infinity), as numpy arrays."""
+        _, dr = mitsuba()
+        covered, depth, colour = self.view(k).caster.cast(self.relative(query))
+        return covered.numpy(), depth.numpy(), dr.ravel(colour).numpy().reshape(-1, 3)
 
-    def splat_pixels(self, k: int) -> torch.Tensor:
-        """Probe k's surface pixels that keep a point splat: those its own mesh does not show from the probe
-        itself (a column one pixel wide) and those on the mesh's border (fewer than the six triangles of an
-        inner vertex), whose splats fill the cracks a broken surface opens from other viewpoints. Inside
-        the mesh a splat would always lie behind it."""
-        self._build()
-        return self._splat_pixels[k]
+    def relative(self, point) -> list[float]:
+        """A world point relative to the probes' centre, the frame the meshes and splats are in."""
+        return (np.asarray(point, dtype=np.float64) - self.origin).tolist()
 
-    def _build(self) -> None:
-        """Every probe's mesh and BVH at once, so that no query pays for building one."""
-        if self._casters is not None:
-            return
-        self._casters, self._splat_pixels = [], []
-        depths = torch.from_numpy(self.depths)
-        for k in range(len(self.positions)):
-            triangles = self.triangles(k)
-            caster = MeshCaster(self.points[k] - self.origin, triangles, self.colours[k], ~self.valid[k],
-                                self.directions)
-            self._casters.append(caster)
-            _, own, _ = caster.cast(self.positions[k] - self.origin)  # also compiles the probe's kernel
-            shown = torch.isfinite(own) & ((own - depths[k]).abs() <= SHOWN_TOLERANCE * depths[k])
-            inside = torch.from_numpy(np.bincount(triangles.reshape(-1), minlength=len(own)) == 6)
-            self._splat_pixels.append(torch.nonzero(self.valid[k] & ~(shown & inside)).view(-1))
+
+class ProbeView:
+    """What probe k of a geometry shows from any query: its mesh's first hits (MeshCaster), its sky, and the
+    point splats of its surface pixels that its mesh does not show from the probe itself (a column one pixel
+    wide) or that lie on the mesh's border (fewer than the six triangles of an inner vertex), whose splats
+    fill the cracks a broken surface opens from other viewpoints. Inside the mesh a splat would always lie
+    behind it. Splats lie SPLAT_STEPS pixel angles behind their point."""
+
+    def __init__(self, geometry: ProbeGeometry, k: int):
+        mi, dr = self.mi, self.dr = mitsuba()
+        self.height, self.width = geometry.height, geometry.width
+        triangles = geometry.triangles(k)
+        vertices = geometry.points[k] - geometry.origin
+        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k], geometry.directions)
+        _, own, _ = self.caster.cast(geometry.relative(geometry.positions[k]))  # also compiles the probe's kernel
+        own, depths = own.numpy(), geometry.depths[k]
+        with np.errstate(invalid="ignore"):  # inf - inf where neither sees a surface: not shown
+            shown = np.abs(own - depths) <= SHOWN_TOLERANCE * depths
+        inside = np.bincount(triangles.reshape(-1), minlength=len(own)) == 6
+        splats = np.flatnonzero(geometry.valid[k] & ~(shown & inside))
+        self.splat_count = len(splats)
+        self.splat_points = _vectors(mi, vertices[splats], mi.Point3f)
+        self.splat_colours = _vectors(mi, geometry.colours[k][splats], mi.Color3f)
+        dr.eval(self.splat_points, self.splat_colours)
+
+    def nearest(self, query) -> tuple:
+        """(covered, depth, colour) Dr.Jit arrays over the query's pixels, evaluated: the probe's nearest
+        fragment in each pixel, mesh or splat. `query` is an opaque Point3f relative to the geometry's origin."""
+        mi, dr = self.mi, self.dr
+        covered, depth, colour = self.caster.cast(query)
+        if not self.splat_count:
+            return covered, depth, colour
+        offset = self.splat_points - query
+        distance = dr.norm(offset)
+        safe = dr.select(distance > 0, distance, 1)
+        row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi)
+        col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi))
+        column = mi.UInt32(dr.floor(col))
+        pixel = (dr.minimum(mi.UInt32(row), self.height - 1) * self.width
+                 + dr.select(column >= self.width, column - self.width, column))
+        behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
+        dr.scatter_reduce(dr.ReduceOp.Min, depth, behind, pixel)  # splats in front of the mesh, or where it is missing
+        winners = behind <= dr.gather(mi.Float, depth, pixel)
+        dr.scatter(colour, self.splat_colours, pixel, winners)
+        dr.scatter(covered, True, pixel, winners)
+        dr.eval(covered, depth, colour)
+        return covered, depth, colour
+
+
+def _vectors(mi, array: np.ndarray, kind):
+    """A Dr.Jit 3-vector array (Point3f, Color3f, ...) of a numpy array (n, 3), as float32."""
+    columns = np.ascontiguousarray(np.asarray(array, dtype=np.float32).T)
+    return kind(*(mi.Float(c) for c in columns))
 
 
 class MeshCaster:
     """One probe's triangle mesh in a Mitsuba scene of its own (its BVH), ray cast from any origin through a
     fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path)
-    and the corner colours' blend, in one Dr.Jit kernel."""
+    and the corner colours' blend, in one Dr.Jit kernel a probe, compiled once."""
 
-    def __init__(self, vertices: torch.Tensor, triangles: np.ndarray, colours: torch.Tensor, sky: torch.Tensor,
-                 directions: torch.Tensor):
+    def __init__(self, vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, sky: np.ndarray,
+                 directions: np.ndarray):
         """vertices (p, 3) a probe's pixels' points, triangles (t, 3) indices into them, colours (p, 3) its
         map, sky (p,) where it saw sky, directions (p, 3) the unit rays cast (the same pixels)."""
         self.mi, self.dr = mi, dr = mitsuba()
         self.scene, self.faces = None, mi.UInt32()
         if len(triangles):
-            mesh = mitsuba_mesh(mi, vertices.numpy(), triangles)
+            mesh = mitsuba_mesh(mi, vertices, triangles)
             self.scene = mi.load_dict({"type": "scene", "mesh": mesh})
             self.faces = mi.traverse(mesh)["faces"]  # the mesh's own index buffer, for the colour gather
-        self.colours = mi.Float(colours.float().numpy().ravel())
-        self.sky = mi.Bool(sky.numpy())
-        d = directions.numpy()
-        self.directions = mi.Vector3f(mi.Float(d[:, 0]), mi.Float(d[:, 1]), mi.Float(d[:, 2]))
-        self.sky_colour = dr.gather(mi.Color3f, self.colours, dr.arange(mi.UInt32, len(d)))
-        dr.eval(self.faces, self.colours, self.sky, self.directions, self.sky_colour)
-        self.count = len(d)
+        self.map = _vectors(mi, colours, mi.Color3f)  # the probe's own map: its sky's colour
+        self.sky = mi.Bool(np.asarray(sky, dtype=bool))
+        self.directions = _vectors(mi, directions, mi.Vector3f)
+        dr.eval(self.faces, self.map, self.sky, self.directions)
+        self.count = len(directions)
 
-    def cast(self, origin: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(covered (p,), depth (p,), colour (p, 3)) of the rays from `origin` (3,): where a ray hits the mesh,
-        the distance and the corners' colours blended; where it misses and the probe saw sky in that
-        direction, the sky's colour at infinity; elsewhere not covered."""
+    def cast(self, origin) -> tuple:
+        """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays, evaluated, of the rays from `origin` (x, y, z
+        or an opaque Point3f): where a ray hits the mesh, the distance and the corners' colours blended; where
+        it misses and the probe saw sky in that direction, the sky's colour at infinity; elsewhere not covered."""
         mi, dr = self.mi, self.dr
         if self.scene is None:
-            depth, colour, covered = dr.full(mi.Float, math.inf, self.count), self.sky_colour, self.sky
+            depth, colour = dr.opaque(mi.Float, math.inf, self.count), dr.select(self.sky, self.map, 0)
+            covered = mi.Bool(self.sky)
         else:
             # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
-            ray = mi.Ray3f(dr.opaque(mi.Point3f, origin.tolist()), self.directions)
-            hit = self.scene.ray_intersect_preliminary(ray)
+            origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
+            hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.directions))
             valid = hit.is_valid()
             corners = [dr.gather(mi.UInt32, self.faces, hit.prim_index * 3 + c, valid) for c in range(3)]
             u, v = hit.prim_uv.x, hit.prim_uv.y
-            blended = sum((dr.gather(mi.Color3f, self.colours, corner, valid) * weight
+            blended = sum((dr.gather(mi.Color3f, self.map, corner, valid) * weight
                            for corner, weight in zip(corners, (1 - u - v, u, v))), mi.Color3f(0))
             depth = dr.select(valid, hit.t, math.inf)
-            colour = dr.select(valid, blended, dr.select(self.sky, self.sky_colour, 0))
+            colour = dr.select(valid, blended, dr.select(self.sky, self.map, 0))
             covered = valid | self.sky
-            dr.eval(depth, colour, covered)
-        return (torch.from_numpy(covered.numpy()), torch.from_numpy(depth.numpy()),
-                torch.from_numpy(dr.ravel(colour).numpy().reshape(-1, 3)))
+        dr.eval(covered, depth, colour)
+        return covered, depth, colour
 
 
 def mitsuba_mesh(mi, vertices: np.ndarray, triangles: np.ndarray, name: str = "probe"):
@@ -232,74 +308,58 @@ def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, no
     return triangles[continuous | predicted_by_plane]
 
 
-def _latlong(vectors: torch.Tensor, height: int, width: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Continuous (row, col) pixel coordinates and length of direction vectors (..., 3), float32."""
-    distance = vectors.norm(dim=-1)
-    safe = torch.where(distance > 0, distance, torch.ones_like(distance))
-    row = torch.acos((vectors[..., 1] / safe).clamp(-1, 1)) * (height / math.pi)
-    col = (math.pi - torch.atan2(vectors[..., 0], vectors[..., 2])) * (width / (2 * math.pi))
-    return row.float(), col.float(), distance.float()
-
-
-def _probe_view(geometry: ProbeGeometry, k: int, query: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """(covered (p,), depth (p,), colour (p, 3)): probe k's nearest fragment in each of the query's pixels,
-    from its mesh's first hits and its sky (ProbeGeometry.cast), and the point splats of its surface pixels
-    the mesh does not show, behind them by SPLAT_STEPS pixel angles (surfaces too thin for a triangle)."""
-    covered, depth, colour = geometry.cast(k, query)
-    splats = geometry.splat_pixels(k)
-    if len(splats):
-        height, width = geometry.height, geometry.width
-        row, col, distance = _latlong((geometry.points[k].index_select(0, splats) - query).float(), height, width)
-        pixel = row.long().clamp(max=height - 1) * width + torch.remainder(col.floor().long(), width)
-        behind = distance * (1 + SPLAT_STEPS * math.pi / height)
-        depth = torch.minimum(depth, torch.full_like(depth, math.inf).scatter_reduce_(0, pixel, behind, "amin"))
-        winners = behind <= depth.index_select(0, pixel)  # splats in front of the mesh, or where it is missing
-        colour[pixel[winners]] = geometry.colours[k].index_select(0, splats[winners])
-        covered[pixel[winners]] = True
-    return covered, depth, colour
-
-
-def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position, plain: torch.Tensor) -> Warp:
+def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position) -> Warp:
     """Reproject probes (indices into `geometry`, with their blend weights, >= 0 and summing to 1) to
-    `position` (x, y, z); `plain` (h, w, 3) is their plain blend, the fill for holes. The query map has the
-    probes' size. A probe of weight 0 contributes nothing, so it is not cast."""
+    `position` (x, y, z); where no probe covers a pixel (a hole), the fill is the probes' plain blend with
+    the same weights. The query map has the probes' size. A probe of weight 0 contributes nothing, so it is
+    not cast. Every step after each probe's cast and splats is one Dr.Jit kernel, compiled once per probe
+    count: weights are opaque, not literals."""
+    mi, dr = mitsuba()
     height, width = geometry.height, geometry.width
-    count, pixels = len(probes), height * width
-    query = torch.as_tensor(np.asarray(position, dtype=np.float64))
-    weight = torch.as_tensor(np.asarray(weights, dtype=np.float32))
-    covered = torch.zeros(count, pixels, dtype=torch.bool)
-    zbuffer = torch.full((count, pixels), math.inf)
-    warped = torch.zeros(count, pixels, 3)
-    for slot in range(count):
-        if weight[slot] > 0:
-            covered[slot], zbuffer[slot], warped[slot] = _probe_view(geometry, int(probes[slot]), query)
+    pixels = height * width
+    query = dr.opaque(mi.Point3f, geometry.relative(position))
+    weight = [dr.opaque(mi.Float, float(w)) for w in weights]
     # probe j hides probe i's fragment when j's surface is nearer by more than AGREE_STEPS pixel angles (a
     # hole of i is hidden by anything j covers), in proportion to j's confidence: its weight, faded below
     # OCCLUSION_FADE
-    confidence = (weight / OCCLUSION_FADE).clamp(max=1)
-    nearer = zbuffer[None, :, :] * (1 + AGREE_STEPS * math.pi / height) < zbuffer[:, None, :]  # [i, j]: j before i
-    hides = covered[None, :, :] & (nearer | ~covered[:, None, :])
-    visibility = torch.prod(1 - confidence[None, :, None] * hides, dim=1)  # (count, pixels)
-    share = weight[:, None] * visibility
-    candidates = torch.where(covered[..., None], warped, plain.reshape(1, pixels, 3))
-    result = (share[..., None] * candidates).sum(0) / share.sum(0).clamp(min=1e-30)[:, None]
-    visible = covered & (share > 0)
-    near = torch.where(visible, zbuffer, torch.full_like(zbuffer, math.inf)).min(0).values
-    hole = ~covered.any(0)
-    shape = (height, width)
-    return Warp(colours=warped.view(count, *shape, 3), visibility=(visibility * covered).view(count, *shape),
-                depth=near.view(shape), hole=hole.view(shape), plain=plain.reshape(*shape, 3), result=result.view(*shape, 3))
+    confidence = [dr.minimum(w / OCCLUSION_FADE, 1) for w in weight]
+    views, maps = [], []
+    for k, w in zip(probes, weights):
+        view = geometry.view(int(k))
+        maps.append(view.caster.map)
+        views.append(view.nearest(query) if w > 0 else
+                     (dr.zeros(mi.Bool, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)))
+    plain = sum((w * m for w, m in zip(weight, maps)), mi.Color3f(0))
+    agree = 1 + AGREE_STEPS * math.pi / height
+    visibility = []
+    for i, (covered_i, depth_i, _) in enumerate(views):
+        visible = mi.Float(1)
+        for j, (covered_j, depth_j, _) in enumerate(views):
+            if j != i:
+                hides = covered_j & ((depth_j * agree < depth_i) | ~covered_i)
+                visible *= dr.select(hides, 1 - confidence[j], 1)
+        visibility.append(visible)
+    shares = [w * v for w, v in zip(weight, visibility)]
+    blended = sum((share * dr.select(covered, colour, plain) for share, (covered, _, colour) in zip(shares, views)),
+                  mi.Color3f(0))
+    result = blended / dr.maximum(sum(shares, mi.Float(0)), 1e-30)
+    near = mi.Float(math.inf)
+    for share, (covered, depth, _) in zip(shares, views):
+        near = dr.minimum(near, dr.select(covered & (share > 0), depth, math.inf))
+    hole = ~functools.reduce(operator.or_, (covered for covered, _, _ in views))
+    return Warp(height, width, {"colours": [colour for _, _, colour in views],
+                                "visibility": [dr.select(covered, v, 0) for v, (covered, _, _) in zip(visibility, views)],
+                                "depth": near, "hole": hole, "plain": plain, "result": result})
 
 
 class Reprojection(HdrMethod):
     """The `reproject` method: the enclosing simplex's probes warped to the query (see the module)."""
 
     name = REPROJECT
-    variant = "Mitsuba ray casting + torch fp32"
+    variant = "Mitsuba ray casting + Dr.Jit fp32"
 
     def __init__(self, geometry: ProbeGeometry, triangulation: Triangulation, inputs_label: str = "captured probes"):
         self.geometry, self.triangulation, self.inputs_label = geometry, triangulation, inputs_label
-        self.probe_maps = geometry.colours.view(-1, geometry.height, geometry.width, 3)
 
     @property
     def map_height(self) -> int:
@@ -328,11 +388,10 @@ class Reprojection(HdrMethod):
 
     def warp(self, prepared) -> Warp:
         probes, weights, position = prepared
-        plain = torch.tensordot(torch.as_tensor(weights, dtype=torch.float32), self.probe_maps[probes], dims=1)
-        return warp(self.geometry, probes, weights, position, plain)
+        return warp(self.geometry, probes, weights, position)
 
     def run(self, prepared) -> np.ndarray:
-        return self.warp(prepared).result.numpy()
+        return self.warp(prepared).result
 
 
 def blend_weights(idw: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
@@ -353,11 +412,11 @@ def features(warped: Warp, exposure: float, encoding: str) -> np.ndarray:
     the plain blend and each probe's warped map weighted by its visibility, in the training encoding
     (3 + 3 + 3k), each probe's visibility (k), the hole mask (1) and the nearest surface's nearness
     1 / (1 + depth in metres) (1; 0 for sky and holes)."""
-    def unit(hdr: torch.Tensor) -> np.ndarray:
-        return to_unit(encode(hdr.numpy(), exposure, encoding), encoding)
+    def unit(hdr: np.ndarray) -> np.ndarray:
+        return to_unit(encode(hdr, exposure, encoding), encoding)
 
-    maps = [unit(warped.result), unit(warped.plain)] + [unit(c) * v.numpy()[None] for c, v in
+    warped.evaluate()
+    maps = [unit(warped.result), unit(warped.plain)] + [unit(c) * v[None] for c, v in
                                                         zip(warped.colours, warped.visibility)]
-    masks = [warped.visibility.numpy(), warped.hole.float().numpy()[None],
-             (1 / (1 + warped.depth)).numpy()[None]]
+    masks = [warped.visibility, warped.hole.astype(np.float32)[None], (1 / (1 + warped.depth))[None]]
     return np.concatenate(maps + masks).astype(np.float32)
