@@ -205,6 +205,35 @@ def test_render_noise_is_taken_out_of_the_ground_truth_frame_change():
     assert (denoised(np.array([1.0]), 3.0) == 0).all()
 
 
+def test_smoothness_scores_only_the_changes_between_frames_clear_of_objects():
+    """A path through an object: a method that jumps there alone (where the truth shows the object's
+    inside) is not charged for it, and its jump outside is; the figure's changes are NaN inside."""
+    from probeinterp.evaluation.render_loop import measure
+    from probeinterp.methods.protocol import HdrMethod
+    from probeinterp.methods.realtime import RealtimeProbe
+
+    class JumpsAt(HdrMethod):
+        def __init__(self, frames):
+            self.name, self.frames = "jumps", frames
+
+        def prepare(self, position):
+            return position
+
+        def run(self, position):
+            level = 60 + 2 * position[0] + (100 if round(position[0]) in self.frames else 0)
+            return np.full((16, 32, 3), ((level / 255 + 0.055) / 1.055) ** 2.4, np.float32)
+
+    path = np.stack([np.arange(12.0), np.zeros(12), np.zeros(12)], axis=1)
+    free = np.ones(12, dtype=bool)
+    free[5:7] = False  # frames 5 and 6 inside an object: changes 4->5, 5->6 and 6->7 are not scored
+    for frames, charged in (({5, 6}, False), ({9}, True)):
+        _, rows, changes, _, _ = measure("s", {"jumps": JumpsAt(frames)}, RealtimeProbe(_NoisyRenderer()), path, 0.0,
+                                         17, free=free)
+        row = next(r for r in rows if r["method"] == "jumps")
+        assert row["changes_inside_objects"] == 3 and np.isnan(changes["jumps"][4:7]).all()
+        assert (row["max_excess"] > 50) == charged, row
+
+
 def test_repeat_render_is_found_by_position_and_a_missing_one_is_named(tmp_path):
     from probeinterp.core.panorama import write_exr
     from probeinterp.methods.repeat import RepeatRender

@@ -13,6 +13,7 @@ from probeinterp.evaluation.timing import timing_rows
 from probeinterp.methods.loader import load_methods
 from probeinterp.methods.realtime import RealtimeProbe
 from probeinterp.scene.config import load_scene
+from probeinterp.scene.placement import free_space
 from probeinterp.scene.triangulation import Triangulation
 
 with logged(snakemake.log[0]):
@@ -37,7 +38,8 @@ with logged(snakemake.log[0]):
     engine = snakemake.params.engine
     rough = dict(speed["rough_sphere"], chain_roughness=engine["roughness"], samples=engine["samples"])
     fps, smoothness, changes, strip, loop_frames = measure(scene.name, loop_methods, RealtimeProbe(renderer), path,
-                                              scene.exposure, speed["frame_size"], rough)
+                                                           scene.exposure, speed["frame_size"], rough,
+                                                           free=free_space(scene.objects, path))
     write_layout_table(pd.DataFrame(fps), "fps", snakemake.output.fps, per_scene=True)
     write_layout_table(pd.DataFrame(smoothness), "smoothness", snakemake.output.smoothness, per_scene=True)
     np.savez(snakemake.output.changes, **changes)

@@ -127,6 +127,13 @@ def noise_change(realtime: RealtimeProbe, positions: np.ndarray, exposure: float
     return float(np.sqrt(np.mean(squares)))
 
 
+def _unscored_nan(scored_values: np.ndarray, scored: np.ndarray) -> np.ndarray:
+    """Per-change values (len(scored)) from those of the scored changes, NaN at the others."""
+    values = np.full(len(scored), np.nan, dtype=np.float32)
+    values[scored] = scored_values
+    return values
+
+
 def denoised(change: np.ndarray, noise: float) -> np.ndarray:
     """A change with independent noise of RMS `noise` taken out: sqrt(max(change^2 - noise^2, 0))."""
     return np.sqrt(np.clip(np.square(change) - noise**2, 0.0, None))
@@ -134,7 +141,7 @@ def denoised(change: np.ndarray, noise: float) -> np.ndarray:
 
 def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
             frame_size: int, rough: dict | None = None, strip_frames: int = 6, noise_positions: int = 8,
-            saved_frames: int = 24):
+            saved_frames: int = 24, free: np.ndarray | None = None):
     """Run the loop for the real-time probe and every method, then (with `rough` = {roughness, frames,
     chain_roughness, samples}) the rough-sphere loop over `frames` positions evenly spaced along `path`.
 
@@ -142,7 +149,10 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     method and loop, the mirror loop's frames by method as uint8 (frames, size, size, 3): `saved_frames` of
     them evenly spaced, or all where the loop has fewer). The real-time probe's renders are the ground truth
     that smoothness is measured against, with their noise (measured at `noise_positions` positions of the
-    path) taken out; its first one is the background of every frame.
+    path) taken out; its first one is the background of every frame. `free` (one bool per path position)
+    marks where the sphere is clear of the scene's objects: a straight path between the points may pass
+    through one, where the truth is the object's inside, so smoothness scores only the changes between two
+    free positions (the rows count the others; they are NaN in the per-frame changes).
     """
     background = to_ldr(realtime.run(path[0]), exposure)
     view = MirrorSphereView(frame_size, background.shape[0], background)
@@ -150,22 +160,26 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     # the background render has compiled and warmed the real-time probe's kernel: no second warm-up
     runs = {name: run_loop(method, path, view, exposure, warm_up=method is not realtime)
             for name, method in [(realtime.name, realtime), *methods.items()]}
-    at = np.linspace(0, len(path) - 1, noise_positions).round().astype(int)
+    free = np.ones(len(path), dtype=bool) if free is None else np.asarray(free, dtype=bool)
+    scored = free[:-1] & free[1:]
+    free_frames = np.flatnonzero(free)
+    at = free_frames[np.linspace(0, len(free_frames) - 1, noise_positions).round().astype(int)]
     noise = noise_change(realtime, path[at], exposure, [runs[realtime.name][1][k] for k in at])
-    raw_truth = frame_changes(runs[realtime.name][1])
+    raw_truth = frame_changes(runs[realtime.name][1])[scored]
     truth_change = denoised(raw_truth, noise)
-    fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": truth_change}
+    fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": _unscored_nan(truth_change, scored)}
     map_size = f"{background.shape[1]}x{background.shape[0]}"
     for name, (fps, maps, _) in runs.items():
-        change = frame_changes(maps)
+        change = frame_changes(maps)[scored]
         excess = (truth_change if name == realtime.name else change) - truth_change
-        changes[name] = change
+        changes[name] = _unscored_nan(change, scored)
         fps_rows.append({"scene": scene_name, "method": name, "material": "mirror", "fps": fps, "frames": len(path),
                          "map_size": map_size, "frame_size": f"{frame_size}x{frame_size}"})
         smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
                             "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),
-                            "ground_truth_noise": noise, "ground_truth_raw_mean_change": float(raw_truth.mean())})
+                            "ground_truth_noise": noise, "ground_truth_raw_mean_change": float(raw_truth.mean()),
+                            "changes_inside_objects": int((~scored).sum())})
     strips = [np.concatenate(frames[::keep_every][:strip_frames], axis=1) for _, _, frames in runs.values()]
     saved = np.linspace(0, len(path) - 1, min(saved_frames, len(path))).round().astype(int)
     loop_frames = {name: np.stack(frames)[saved] for name, (_, _, frames) in runs.items()}
