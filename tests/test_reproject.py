@@ -197,6 +197,33 @@ def test_crossing_a_simplex_edge_changes_the_map_no_more_than_the_steps_beside_i
     assert changes[crossing] <= 1.5 * beside + 1e-4, (changes[crossing - 2:crossing + 3], crossing)
 
 
+def test_once_warmed_the_warp_compiles_no_kernel_for_new_queries():
+    """The query and the weights are kernel inputs, not literals, so new queries in either triangle run the
+    kernels already compiled (a compile costs 10-30 ms). Dr.Jit also keys a kernel on which of its inputs
+    are 32-byte aligned, so a warm-up of 20 queries meets nearly every variant: at most one compile is left
+    in the next 20 (a kernel compiled per query would be 20 or more)."""
+    from probeinterp.scene.backend import mitsuba
+
+    _, dr = mitsuba()
+    probes = np.array([[-3.0, 1.5, 2.0], [0.0, 1.5, -2.0], [0.0, 1.5, 2.5], [3.0, 1.5, 0.0]])
+    triangulation = Triangulation(["a", "b", "c", "d"], probes[:, [0, 2]], np.array([[0, 1, 2], [1, 3, 2]]))
+    method = Reprojection(geometry_of([ROOM], probes, height=16), triangulation)
+    rng = np.random.default_rng(0)
+    queries = np.c_[rng.uniform(-2, 2, 40), rng.uniform(1.0, 1.4, 40), rng.uniform(-1, 2, 40)]
+    assert {tuple(method.prepare(q)[0]) for q in queries[20:]} == {(0, 1, 2), (1, 3, 2)}
+    for position in queries[:20]:
+        method.run(method.prepare(position))
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clears it
+        for position in queries[20:]:
+            method.run(method.prepare(position))
+        kernels = [k for k in dr.kernel_history() if k["type"] == dr.KernelType.JIT]
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    assert len(kernels) >= 100 and sum(not k["cache_hit"] for k in kernels) <= 1
+
+
 def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path):
     from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
 

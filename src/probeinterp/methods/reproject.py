@@ -191,6 +191,7 @@ class ProbeView:
         self.splat_points = _vectors(mi, vertices[splats], mi.Point3f)
         self.splat_colours = _vectors(mi, geometry.colours[k][splats], mi.Color3f)
         dr.eval(self.splat_points, self.splat_colours)
+        self.nearest(dr.opaque(mi.Point3f, geometry.relative(geometry.positions[k])))  # compiles its splat kernels
 
     def nearest(self, query) -> tuple:
         """(covered, depth, colour) Dr.Jit arrays over the query's pixels, evaluated: the probe's nearest
