@@ -313,8 +313,9 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     """Reproject probes (indices into `geometry`, with their blend weights, >= 0 and summing to 1) to
     `position` (x, y, z); where no probe covers a pixel (a hole), the fill is the probes' plain blend with
     the same weights. The query map has the probes' size. A probe of weight 0 contributes nothing, so it is
-    not cast. Every step after each probe's cast and splats is one Dr.Jit kernel, compiled once per probe
-    count: weights are opaque, not literals."""
+    not cast. Every step after each probe's cast and splats is one Dr.Jit kernel; the query and the weights
+    are opaque inputs, not literals, so new queries and simplices run the kernels already compiled (Dr.Jit
+    compiles a variant per probe count and per pattern of aligned inputs, a few in all)."""
     mi, dr = mitsuba()
     height, width = geometry.height, geometry.width
     pixels = height * width
