@@ -59,55 +59,41 @@ EDGE_FADE = 0.05
 OCCLUSION_FADE = 0.1
 
 
+def _field(name: str, doc: str):
+    """A Warp field: its Dr.Jit value (a list of them, one a probe, for the per-probe fields) read back as
+    numpy when first asked for."""
+    def read(self) -> np.ndarray:
+        value = self._values[name]
+        return np.stack([self._read(v) for v in value]) if isinstance(value, list) else self._read(value)
+    read.__doc__ = doc
+    return cached_property(read)
+
+
 class Warp:
     """One query's reprojection: per-probe warped radiance and visibility, and the blended map, as numpy
     arrays (h, w, ...) at the query's resolution, the probe axis first. Dr.Jit computes each when it is first
     read: a method's `run` reads only `result`; `evaluate` computes them all in one kernel (they share the
     visibility terms) before several are read."""
 
+    colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing).")
+    visibility = _field("visibility", "(k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it.")
+    depth = _field("depth", "(h, w) distance from the query to the nearest visible surface (+inf: sky or hole).")
+    hole = _field("hole", "(h, w) bool: no probe covers the pixel, so it is filled from the plain blend.")
+    plain = _field("plain", "(h, w, 3) the probes' plain blend with the same weights, the hole fill.")
+    result = _field("result", "(h, w, 3) the reprojected map, linear HDR.")
+
     def __init__(self, height: int, width: int, values: dict):
         self.height, self.width, self._values = height, width, values
 
     def evaluate(self) -> "Warp":
         _, dr = mitsuba()
-        dr.eval(*self._values["colours"], *self._values["visibility"],
-                *(self._values[name] for name in ("depth", "hole", "plain", "result")))
+        dr.eval(*(v for value in self._values.values() for v in (value if isinstance(value, list) else [value])))
         return self
 
     def _read(self, value) -> np.ndarray:
         _, dr = mitsuba()
         flat = dr.ravel(value).numpy()  # Color3f: interleaved r g b per pixel
         return flat.reshape(self.height, self.width, *(() if len(flat) == self.height * self.width else (-1,)))
-
-    @cached_property
-    def colours(self) -> np.ndarray:
-        """(k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing)."""
-        return np.stack([self._read(c) for c in self._values["colours"]])
-
-    @cached_property
-    def visibility(self) -> np.ndarray:
-        """(k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it."""
-        return np.stack([self._read(v) for v in self._values["visibility"]])
-
-    @cached_property
-    def depth(self) -> np.ndarray:
-        """(h, w) distance from the query to the nearest visible surface (+inf: sky or hole)."""
-        return self._read(self._values["depth"])
-
-    @cached_property
-    def hole(self) -> np.ndarray:
-        """(h, w) bool: no probe covers the pixel, so it is filled from the plain blend."""
-        return self._read(self._values["hole"])
-
-    @cached_property
-    def plain(self) -> np.ndarray:
-        """(h, w, 3) the probes' plain blend with the same weights, the hole fill."""
-        return self._read(self._values["plain"])
-
-    @cached_property
-    def result(self) -> np.ndarray:
-        """(h, w, 3) the reprojected map, linear HDR."""
-        return self._read(self._values["result"])
 
 
 class ProbeGeometry:
@@ -238,10 +224,11 @@ class MeshCaster:
             mesh = mitsuba_mesh(mi, vertices, triangles)
             self.scene = mi.load_dict({"type": "scene", "mesh": mesh})
             self.faces = mi.traverse(mesh)["faces"]  # the mesh's own index buffer, for the colour gather
-        self.map = _vectors(mi, colours, mi.Color3f)  # the probe's own map: its sky's colour
+        self.map = _vectors(mi, colours, mi.Color3f)  # the probe's own map
         self.sky = mi.Bool(np.asarray(sky, dtype=bool))
+        self.sky_colour = dr.select(self.sky, self.map, 0)  # the map where the probe saw sky, else 0
         self.directions = _vectors(mi, directions, mi.Vector3f)
-        dr.eval(self.faces, self.map, self.sky, self.directions)
+        dr.eval(self.faces, self.map, self.sky, self.sky_colour, self.directions)
         self.count = len(directions)
 
     def cast(self, origin) -> tuple:
@@ -250,8 +237,9 @@ class MeshCaster:
         it misses and the probe saw sky in that direction, the sky's colour at infinity; elsewhere not covered."""
         mi, dr = self.mi, self.dr
         if self.scene is None:
-            depth, colour = dr.opaque(mi.Float, math.inf, self.count), dr.select(self.sky, self.map, 0)
-            covered = mi.Bool(self.sky)
+            # copies, not the caster's own arrays: the splats scatter into what cast returns
+            depth = dr.opaque(mi.Float, math.inf, self.count)
+            colour, covered = mi.Color3f(self.sky_colour), mi.Bool(self.sky)
         else:
             # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
             origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
@@ -262,7 +250,7 @@ class MeshCaster:
             blended = sum((dr.gather(mi.Color3f, self.map, corner, valid) * weight
                            for corner, weight in zip(corners, (1 - u - v, u, v))), mi.Color3f(0))
             depth = dr.select(valid, hit.t, math.inf)
-            colour = dr.select(valid, blended, dr.select(self.sky, self.map, 0))
+            colour = dr.select(valid, blended, self.sky_colour)
             covered = valid | self.sky
         dr.eval(covered, depth, colour)
         return covered, depth, colour
@@ -350,7 +338,8 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
         near = dr.minimum(near, dr.select(covered & (share > 0), depth, math.inf))
     hole = ~functools.reduce(operator.or_, (covered for covered, _, _ in views))
     return Warp(height, width, {"colours": [colour for _, _, colour in views],
-                                "visibility": [dr.select(covered, v, 0) for v, (covered, _, _) in zip(visibility, views)],
+                                "visibility": [dr.select(covered, v, 0)
+                                               for v, (covered, _, _) in zip(visibility, views)],
                                 "depth": near, "hole": hole, "plain": plain, "result": result})
 
 
