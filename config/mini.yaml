@@ -22,9 +22,9 @@ speed:
   {repeats: 20, full_size_height: 64, full_size_repeats: 5, loop_frames: 12, frame_size: 32,
    variants: [{scene: corridor, model: cnn1, width: 4, height: 32}]}
 stack_of_planes: {scenes: [courtyard]}  # CI covers the stack-of-planes comparison
-study:  # CI covers a two-setting CNN study (config/study.yaml)
+study:  # CI covers a three-setting CNN study (config/study.yaml), one on a capture of its own
   scenes: [building]
   models: [cnn2_residual]
   validation: 0.2
   patience: 1
-  settings: {default: {}, ssim_loss: {loss: mse+ssim, loss_weight: 0.2}}
+  settings: {default: {}, ssim_loss: {loss: mse+ssim, loss_weight: 0.2}, map_x2: {map_height: 64}}

@@ -3,8 +3,8 @@
 # Each setting changes one factor of the CNNs' training against the default config's, on room (where
 # CNN1's LPIPS gap to IDW is largest) and building; every setting trains with the same validation split and
 # keeps its best epoch. results/tables/cnn_study.csv, results/figures/cnn_study.png (README, "The CNN study").
-# Not yet a factor here: the map size and the grid density, which need captures at another render size or
-# grid_subsample (run the whole config at `render.height: 128` or `grid_subsample: 1` to compare those).
+# map_x2 and grid_full train on captures of their own (results/<scene>/study/captures/): the probes and the
+# grid at 256 x 128, and the paper's whole grid (4 x the default's samples); every model is scored at 128 x 64.
 study:
   scenes: [room, building]
   models: [cnn1, cnn2, cnn2_residual]  # cnn2_residual: CNN2 correcting the IDW blend (a declared deviation)
@@ -18,3 +18,5 @@ study:
     stages_3: {stages: 3}     # the paper's 16 x 8 base grid at 128 x 64
     gradient_loss: {loss: mse+gradient, loss_weight: 0.1}
     ssim_loss: {loss: mse+ssim, loss_weight: 0.2}
+    map_x2: {map_height: 128}     # 256 x 128 maps: a base grid of 8 x 4 (the paper's 512 x 256 gives 16 x 8)
+    grid_full: {grid_subsample: 1}  # the paper's grid density

@@ -308,3 +308,15 @@ def test_sharpness_is_one_for_the_truth_below_one_for_a_blur_and_zero_for_a_unif
     assert sharpness(truth, np.full_like(truth, 128)) == 0.0
     assert np.isnan(sharpness(np.full_like(truth, 255), truth))  # no detail to compare with
     assert sharpness(blurred, truth) > 1  # noisier than its reference
+
+
+def test_a_larger_prediction_is_scored_box_filtered_to_the_truths_size_in_radiance():
+    from probeinterp.evaluation.evaluate import score
+
+    truth = np.random.default_rng(0).uniform(0.1, 2.0, (8, 16, 3)).astype(np.float32)
+    detail = np.tile(np.array([[1.0, -1.0], [-1.0, 1.0]], np.float32)[..., None], (8, 16, 1)) * 0.05
+    larger = truth.repeat(2, axis=0).repeat(2, axis=1) + detail  # each 2 x 2 block averages to the truth
+    scores = score(truth, larger, 1.0, lambda reference, test: 0.0)
+    assert scores["mse"] == 0.0 and scores["flip"] == 0.0
+    smaller = truth.reshape(4, 2, 8, 2, 3).mean(axis=(1, 3))
+    assert score(truth, smaller, 1.0, lambda reference, test: 0.0)["mse"] > 0  # repeated up, as before

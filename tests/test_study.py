@@ -6,7 +6,15 @@ import pytest
 from probeinterp.evaluation.figures import plot_cnn_study
 from probeinterp.evaluation.metrics import TABLE_METRICS
 from probeinterp.evaluation.study import describe_changes, study_rows
-from probeinterp.scene.config import ConfigError, study_runs, study_settings, validate_config
+from probeinterp.scene.config import (
+    ConfigError,
+    study_capture,
+    study_capture_config,
+    study_captures,
+    study_runs,
+    study_settings,
+    validate_config,
+)
 
 SETTINGS = {"default": {}, "epochs_x4": {"epochs_factor": 4}, "narrow": {"width_factor": 0.3},
             "ssim": {"stages": 3, "loss": "mse+ssim", "models": ["cnn2"]}}
@@ -28,11 +36,27 @@ def test_each_setting_changes_only_what_it_names_and_trains_with_the_studys_vali
                                   if m in SETTINGS[s].get("models", ["cnn1", "cnn2"])]
 
 
+def test_a_capture_factor_trains_on_a_capture_of_its_own_and_changes_nothing_else():
+    settings = {"default": {}, "map_x2": {"map_height": 128}, "grid_full": {"grid_subsample": 1},
+                "same": {"map_height": 64, "grid_subsample": 2}, "map_x2_again": {"map_height": 128, "stages": 4}}
+    config = validate_config({"scenes": ["room"], "grid_subsample": 2,
+                              "study": {"scenes": ["room"], "settings": settings}})
+    assert [study_capture(config, s) for s in settings] == [None, "h128_g2", "h64_g1", None, "h128_g2"]
+    assert study_captures(config) == ["h128_g2", "h64_g1"]
+    changed = study_capture_config(config, "h128_g1")
+    assert changed["render"] == config["render"] | {"height": 128, "width": 256} and changed["grid_subsample"] == 1
+    assert config["render"]["height"] == 64 and config["grid_subsample"] == 2  # the config itself is untouched
+    base = config["training"]["cnn1"]
+    assert study_settings(config, "map_x2_again", base) == base | {"validation": 0.15, "patience": 0, "stages": 4}
+
+
 @pytest.mark.parametrize("study, message", [
     ({"scenes": ["forest"]}, "study.scenes: 'forest' is not in scenes"),
     ({"models": ["cnn1", "cnn3"], "settings": {"s": {"stages": 3}}}, "study.settings.s: cnn3 has no option stages"),
     ({"settings": {"s": {"models": ["cnn3"]}}}, "study.settings.s.models: 'cnn3' is not in study.models"),
     ({"settings": {"s": {"epochs": 3}}}, "Additional properties are not allowed .'epochs'"),
+    ({"settings": {"s": {"map_height": 96}}}, "study.settings.s.map_height: 96 is not a multiple of render.height 64"),
+    ({"settings": {"s": {"grid_subsample": 0}}}, "0 is less than the minimum of 1"),
 ])
 def test_a_wrong_study_is_named_before_any_work(study, message):
     with pytest.raises(ConfigError, match=message):

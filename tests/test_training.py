@@ -131,7 +131,7 @@ def test_normalisation_keeps_precision(extent, offset):
 
 
 def test_box_downsample_averages_blocks():
-    from probeinterp.learning.dataset import box_downsample
+    from probeinterp.core.panorama import box_downsample
     maps = np.arange(2 * 3 * 4 * 8, dtype=np.float32).reshape(2, 3, 4, 8)
     small = box_downsample(maps, 2)
     assert small.shape == (2, 3, 2, 4)

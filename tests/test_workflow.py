@@ -151,9 +151,11 @@ def test_engine_outputs(mini_results):
 
 @pytest.mark.smoke
 def test_cnn_study_paper_comparison_and_sharpness(mini_results):
-    study = pd.read_csv(mini_results / "tables" / "cnn_study.csv")  # config/mini.yaml: 2 settings of cnn2_residual
-    assert len(study) == 2 * 2 and set(study["setting"]) == {"default", "ssim_loss"} and set(study["set"]) == {
-        "points", "heldout"}
+    study = pd.read_csv(mini_results / "tables" / "cnn_study.csv")  # config/mini.yaml: 3 settings of cnn2_residual
+    assert len(study) == 3 * 2 and set(study["setting"]) == {"default", "ssim_loss", "map_x2"}
+    assert set(study["set"]) == {"points", "heldout"}
+    heights = study.groupby("setting")["height"].first()  # map_x2 trained on its own 64 x 128 capture
+    assert heights["map_x2"] == 2 * heights["default"] and (study["points"] > 0).all()
     assert study[["mse", "lpips", "sharpness", "idw_mse", "noise_floor_lpips", "wall_s"]].notna().all().all()
     assert (study["epochs_trained"] <= study["epochs"]).all() and (study["best_epoch"] <= study["epochs_trained"]).all()
     assert (mini_results / "figures" / "cnn_study.png").stat().st_size > 10_000

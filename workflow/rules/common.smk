@@ -1,3 +1,5 @@
+from pathlib import Path
+
 from snakemake.utils import min_version
 
 import probeinterp.scene.config as pi_config
@@ -18,6 +20,7 @@ for _name in STACK_SCENES:
         raise ValueError(f"config: stack_of_planes.scenes: '{_name}' is not a volume scene of this config "
                          f"(volume scenes: {', '.join(VOLUME_SCENES) or 'none'})")
 GRID_SHARDS = [f"grid-{i:02d}" for i in range(config["capture"]["grid_shards"])]
+STUDY_CAPTURES = pi_config.study_captures(config)  # the study's captures at another map size or grid density
 MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
 PREFILTER_METHODS = config["engine"]["prefilter_methods"]
@@ -38,6 +41,7 @@ wildcard_constraints:
     plane="level[0-9]+",
     setting="[A-Za-z0-9_]+",
     height="[0-9]+",
+    study_capture="|".join(STUDY_CAPTURES) or "(?!)",  # (?!): none, where no study setting needs its own
 
 
 def get_scene(wildcards):
@@ -113,6 +117,30 @@ def get_study_settings(wildcards):
         raise ValueError(f"unknown study setting '{wildcards.setting}' (study.settings: "
                          f"{', '.join(config['study']['settings']) or 'none'})")
     return pi_config.study_settings(config, wildcards.setting, get_model_settings(wildcards))
+
+
+def get_study_training_inputs(wildcards):
+    """A study model's training data: the default run's, or the study capture its setting trains on."""
+    inputs = get_training_inputs(wildcards)
+    capture = pi_config.study_capture(config, wildcards.setting)
+    if capture is None:
+        return inputs
+    folder = f"results/{wildcards.scene}/study/captures/{capture}"
+    return {name: f"{folder}/{Path(path).name}" for name, path in inputs.items()}
+
+
+def get_study_capture_params(wildcards):
+    return capture_params(wildcards.capture_set, pi_config.study_capture_config(config, wildcards.study_capture))
+
+
+def get_study_grid_shards(wildcards):
+    get_scene(wildcards)
+    return expand("results/{scene}/study/captures/{study_capture}/{shard}", shard=GRID_SHARDS, **wildcards)
+
+
+def get_study_scene_config(wildcards):
+    """pack_dataset's `scene` param for a study capture: its grid subsampling (get_scene_config)."""
+    return pi_config.scene_config(pi_config.study_capture_config(config, wildcards.study_capture), ["grid"])
 
 
 def get_study_runs():

@@ -1,7 +1,48 @@
-rule train_study:
-    """One model of the CNN study (config/study.yaml): its training settings as the study setting changes them."""
+use rule capture as capture_study with:
+    output:
+        directory("results/{scene}/study/captures/{study_capture}/{capture_set}"),
+    params:
+        capture=get_study_capture_params,
+    log:
+        "results/logs/study/{scene}/{study_capture}/{capture_set}_capture.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/{study_capture}/{capture_set}_capture.tsv"
+
+
+use rule pack_dataset as pack_study_dataset with:
     input:
-        unpack(get_training_inputs),
+        grid=get_study_grid_shards,
+        probes="results/{scene}/study/captures/{study_capture}/probes",
+        triangulation="results/{scene}/triangulation.json",
+    output:
+        "results/{scene}/study/captures/{study_capture}/dataset.npz",
+    params:
+        scene=get_study_scene_config,
+        encoding=config["training"]["encoding"],
+    log:
+        "results/logs/study/{scene}/{study_capture}/dataset.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/{study_capture}/dataset.tsv"
+
+
+use rule pack_reprojected as pack_study_reprojected with:
+    input:
+        dataset="results/{scene}/study/captures/{study_capture}/dataset.npz",
+        probes="results/{scene}/study/captures/{study_capture}/probes",
+        triangulation="results/{scene}/triangulation.json",
+    output:
+        "results/{scene}/study/captures/{study_capture}/reprojected.npz",
+    log:
+        "results/logs/study/{scene}/{study_capture}/reprojected.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/{study_capture}/reprojected.tsv"
+
+
+rule train_study:
+    """One model of the CNN study (config/study.yaml): its training settings as the study setting changes them,
+    on the default run's capture or on the setting's own (a capture factor: map_height, grid_subsample)."""
+    input:
+        unpack(get_study_training_inputs),
     output:
         model="results/{scene}/study/{setting}/{model}.pt",
         history="results/{scene}/study/{setting}/{model}_loss.csv",

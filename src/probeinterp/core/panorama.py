@@ -158,3 +158,12 @@ def signed_error(test_ldr: np.ndarray, truth_ldr: np.ndarray) -> np.ndarray:
     difference = test_ldr.astype(np.float64) - truth_ldr.astype(np.float64)
     return np.clip(127.5 + difference / 2, 0, 255).astype(np.uint8)
 
+
+def box_downsample(maps: np.ndarray, height: int) -> np.ndarray:
+    """(n, 3, h, 2h) maps averaged over square blocks to (n, 3, height, 2 height); h must be a multiple."""
+    n, c, h, w = maps.shape
+    factor = h // height
+    if factor < 1 or factor * height != h:
+        raise ValueError(f"cannot box-filter maps of height {h} to height {height}: not an integer fraction")
+    mean = maps.reshape(n, c, height, factor, w // factor, factor).astype(np.float32).mean(axis=(3, 5))
+    return np.round(mean).astype(maps.dtype) if maps.dtype == np.uint8 else mean.astype(maps.dtype)

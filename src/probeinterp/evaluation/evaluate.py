@@ -10,7 +10,7 @@ from tqdm import tqdm
 
 from ..capture.render import captured_positions
 from ..core.names import IDW, NOISE_FLOOR
-from ..core.panorama import read_exr, to_ldr, write_exr
+from ..core.panorama import box_downsample, read_exr, to_ldr, write_exr
 from ..scene.config import POINT_NAMES, TRAINING_POINTS, Scene
 from ..scene.triangulation import Triangulation
 from .metrics import ACCURACY_METRICS, TABLE_METRICS, Lpips, bootstrap_mean, flip_map, mse, sharpness
@@ -28,10 +28,13 @@ def predict_points(method, scene: Scene, out_dir: str | Path) -> None:
 def score(reference_hdr: np.ndarray, test_hdr: np.ndarray, exposure: float, lpips_metric: Lpips) -> dict:
     """All metrics of one prediction against its ground truth, on the shared LDR conversion. A smaller
     prediction (a variant trained at a lower map size) is enlarged by pixel repetition first, as an
-    unfiltered lookup would show it."""
+    unfiltered lookup would show it; a larger one (a study model at a larger map size) is box-filtered to
+    the truth's size, in radiance, so that every map size is scored on the same images."""
     factor = reference_hdr.shape[0] // test_hdr.shape[0]
     if factor > 1:
         test_hdr = test_hdr.repeat(factor, axis=0).repeat(factor, axis=1)
+    elif test_hdr.shape[0] > reference_hdr.shape[0]:
+        test_hdr = box_downsample(test_hdr.transpose(2, 0, 1)[None], reference_hdr.shape[0])[0].transpose(1, 2, 0)
     reference, test = to_ldr(reference_hdr, exposure), to_ldr(test_hdr, exposure)
     _, flip_mean = flip_map(reference, test)
     return {"mse": mse(reference, test), "flip": flip_mean,

@@ -17,7 +17,7 @@ from tqdm import tqdm
 from ..capture.render import read_dropped
 from ..core.atomic import atomic_path
 from ..core.encoding import encode
-from ..core.panorama import read_exr
+from ..core.panorama import box_downsample, read_exr
 from ..scene.config import Scene
 from ..scene.normalisation import Normalisation
 from ..scene.triangulation import Triangulation
@@ -81,16 +81,6 @@ def pack(scene: Scene, triangulation: Triangulation, grid_dirs: list[str | Path]
 
 def _few(names: list[str], limit: int = 10) -> str:
     return ", ".join(names[:limit]) + (f" and {len(names) - limit} more" if len(names) > limit else "")
-
-
-def box_downsample(maps: np.ndarray, height: int) -> np.ndarray:
-    """(n, 3, h, 2h) maps averaged over square blocks to (n, 3, height, 2 height); h must be a multiple."""
-    n, c, h, w = maps.shape
-    factor = h // height
-    if factor < 1 or factor * height != h:
-        raise ValueError(f"cannot box-filter maps of height {h} to height {height}: not an integer fraction")
-    mean = maps.reshape(n, c, height, factor, w // factor, factor).astype(np.float32).mean(axis=(3, 5))
-    return np.round(mean).astype(maps.dtype) if maps.dtype == np.uint8 else mean.astype(maps.dtype)
 
 
 @dataclass

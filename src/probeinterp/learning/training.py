@@ -329,7 +329,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                           "generator": generator.get_state(), "history": history, "epoch": epoch + 1,
                           "elapsed_s": elapsed, "best": best}, checkpoint_path)
     summary = {"scene": scene, "model": model_name, "width": width, "fc_out": fc_out, "parameters": params,
-               "epochs": epochs, "batch_size": batch_size, "lr": lr, "samples": len(batches),
+               "epochs": epochs, "batch_size": batch_size, "lr": lr, "height": height, "samples": len(batches),
                "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
                "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
                "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding,

@@ -98,6 +98,9 @@ def validate_config(config: dict, source: str = "config") -> dict:
 
 
 STUDY_FACTORS = {"epochs_factor": "epochs", "width_factor": "width"}  # a study setting's relative changes
+# A study setting's changes to what its models train on rather than how: such a setting trains on a capture
+# of its own (the probes and the training grid at that map height or grid subsampling, study_capture_config).
+STUDY_CAPTURE_FACTORS = ("map_height", "grid_subsample")
 
 
 def _check_study(config: dict, source: str) -> None:
@@ -110,11 +113,15 @@ def _check_study(config: dict, source: str) -> None:
         for model in setting.get("models", study["models"]):
             if model not in study["models"]:
                 raise ConfigError(f"{source}: study.settings.{name}.models: '{model}' is not in study.models")
-            allowed = set(config["training"][model]) | set(STUDY_FACTORS)
+            allowed = set(config["training"][model]) | set(STUDY_FACTORS) | set(STUDY_CAPTURE_FACTORS)
             unknown = sorted(set(setting) - {"models"} - allowed)
             if unknown:
                 raise ConfigError(f"{source}: study.settings.{name}: {model} has no option {', '.join(unknown)} "
                                   f"(limit the setting with `models:`)")
+        height = config["render"]["height"]
+        if setting.get("map_height", height) % height:
+            raise ConfigError(f"{source}: study.settings.{name}.map_height: {setting['map_height']} is not a multiple "
+                              f"of render.height {height} (its maps are scored box-filtered to the truth's size)")
 
 
 def study_runs(config: dict) -> list[tuple[str, str, str]]:
@@ -127,12 +134,40 @@ def study_runs(config: dict) -> list[tuple[str, str, str]]:
 def study_settings(config: dict, setting: str, base: dict) -> dict:
     """A model's training settings in study setting `setting`: `base` (what the default run trains it with)
     changed as the setting says, with the study's validation split and patience."""
-    changes = {key: value for key, value in config["study"]["settings"][setting].items() if key != "models"}
+    changes = {key: value for key, value in config["study"]["settings"][setting].items()
+               if key != "models" and key not in STUDY_CAPTURE_FACTORS}
     settings = dict(base, validation=config["study"]["validation"], patience=config["study"]["patience"])
     for factor, key in STUDY_FACTORS.items():
         if factor in changes:
             settings[key] = max(1, round(settings[key] * changes.pop(factor)))
     return settings | changes
+
+
+def study_capture(config: dict, setting: str) -> str | None:
+    """The name of the capture study setting `setting` trains on (h<map height>_g<grid_subsample>), or None
+    where that is the default run's."""
+    changes = config["study"]["settings"][setting]
+    height = changes.get("map_height", config["render"]["height"])
+    subsample = changes.get("grid_subsample", config["grid_subsample"])
+    if (height, subsample) == (config["render"]["height"], config["grid_subsample"]):
+        return None
+    return f"h{height}_g{subsample}"
+
+
+def study_captures(config: dict) -> list[str]:
+    """Every capture of its own that a study setting trains on (study_capture), each once."""
+    return sorted({name for setting in config["study"]["settings"]
+                   if (name := study_capture(config, setting)) is not None})
+
+
+def study_capture_config(config: dict, capture: str) -> dict:
+    """The config study capture `capture` (h<map height>_g<grid_subsample>) renders and packs under: the
+    default config at that map height (the width twice it) and grid subsampling, everything else as it is."""
+    height, _, subsample = capture.removeprefix("h").partition("_g")
+    changed = copy.deepcopy(config)
+    changed["render"] |= {"height": int(height), "width": 2 * int(height)}
+    changed["grid_subsample"] = int(subsample)
+    return changed
 
 
 @dataclass(frozen=True)

@@ -123,6 +123,8 @@ properties:
             fc_out: {type: integer, minimum: 8}
             stages: {type: integer, minimum: 1, maximum: 5}
             loss: {enum: [mse, mse+gradient, mse+ssim]}
+            map_height: {type: integer, minimum: 32, multipleOf: 32, description: "capture the probes and the training grid at this map height (the width twice it) and train there; scored box-filtered to render.height"}
+            grid_subsample: {type: integer, minimum: 1, description: "capture the training grid at this subsampling and train on it (1: the paper's grid)"}
             loss_weight: {type: number, minimum: 0}
   speed:
     type: object
