@@ -3,8 +3,9 @@
 # Each setting changes one factor of the CNNs' training against the default config's, on room (where
 # CNN1's LPIPS gap to IDW is largest) and building; every setting trains with the same validation split and
 # keeps its best epoch. results/tables/cnn_study.csv, results/figures/cnn_study.png (README, "The CNN study").
-# map_x2 and grid_full train on captures of their own (results/<scene>/study/captures/): the probes and the
-# grid at 256 x 128, and the paper's whole grid (4 x the default's samples); every model is scored at 128 x 64.
+# map_x2, map_x4 and grid_full train on captures of their own (results/<scene>/study/captures/): the probes and
+# the grid at 256 x 128 or 512 x 256, and the paper's whole grid (4 x the default's samples); every model is
+# scored at 128 x 64. A setting's `models:` and `scenes:` limit it to those of the study's.
 study:
   scenes: [room, building]
   models: [cnn1, cnn2, cnn2_residual]  # cnn2_residual: CNN2 correcting the IDW blend (a declared deviation)
@@ -20,3 +21,4 @@ study:
     ssim_loss: {loss: mse+ssim, loss_weight: 0.2}
     map_x2: {map_height: 128}     # 256 x 128 maps: a base grid of 8 x 4 (the paper's 512 x 256 gives 16 x 8)
     grid_full: {grid_subsample: 1}  # the paper's grid density
+    map_x4: {map_height: 256, models: [cnn1], scenes: [building]}  # the paper's 512 x 256 and 16 x 8 grid (hours on 2 cores)

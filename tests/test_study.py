@@ -17,11 +17,13 @@ from probeinterp.scene.config import (
 )
 
 SETTINGS = {"default": {}, "epochs_x4": {"epochs_factor": 4}, "narrow": {"width_factor": 0.3},
-            "ssim": {"stages": 3, "loss": "mse+ssim", "models": ["cnn2"]}}
+            "ssim": {"stages": 3, "loss": "mse+ssim", "models": ["cnn2"]},
+            "map_x4": {"map_height": 256, "models": ["cnn1"], "scenes": ["building"]}}
 
 
 def study_config(**study):
-    return validate_config({"scenes": ["room", "building"], "study": {"scenes": ["room"], "settings": SETTINGS} | study})
+    return validate_config({"scenes": ["room", "building"],
+                            "study": {"scenes": ["room", "building"], "settings": SETTINGS} | study})
 
 
 def test_each_setting_changes_only_what_it_names_and_trains_with_the_studys_validation():
@@ -32,8 +34,10 @@ def test_each_setting_changes_only_what_it_names_and_trains_with_the_studys_vali
     assert study_settings(config, "narrow", dict(base, width=5))["width"] == 2  # rounded, at least 1
     ssim = study_settings(config, "ssim", base)
     assert ssim["stages"] == 3 and ssim["loss"] == "mse+ssim" and "models" not in ssim
-    assert study_runs(config) == [("room", s, m) for s in SETTINGS for m in ("cnn1", "cnn2")
-                                  if m in SETTINGS[s].get("models", ["cnn1", "cnn2"])]
+    assert study_runs(config) == [(scene, s, m) for scene in ("room", "building") for s in SETTINGS
+                                  for m in ("cnn1", "cnn2") if m in SETTINGS[s].get("models", ["cnn1", "cnn2"])
+                                  and scene in SETTINGS[s].get("scenes", ["room", "building"])]
+    assert ("building", "map_x4", "cnn1") in study_runs(config) and ("room", "map_x4", "cnn1") not in study_runs(config)
 
 
 def test_a_capture_factor_trains_on_a_capture_of_its_own_and_changes_nothing_else():
@@ -52,6 +56,7 @@ def test_a_capture_factor_trains_on_a_capture_of_its_own_and_changes_nothing_els
 
 @pytest.mark.parametrize("study, message", [
     ({"scenes": ["forest"]}, "study.scenes: 'forest' is not in scenes"),
+    ({"scenes": ["room"]}, "study.settings.map_x4.scenes: 'building' is not in study.scenes"),
     ({"models": ["cnn1", "cnn3"], "settings": {"s": {"stages": 3}}}, "study.settings.s: cnn3 has no option stages"),
     ({"settings": {"s": {"models": ["cnn3"]}}}, "study.settings.s.models: 'cnn3' is not in study.models"),
     ({"settings": {"s": {"epochs": 3}}}, "Additional properties are not allowed .'epochs'"),
@@ -89,6 +94,7 @@ def test_a_row_counts_the_points_where_the_model_beats_idw_and_keeps_the_baselin
 def test_changes_read_as_one_cell():
     assert describe_changes({}) == "default"
     assert describe_changes(SETTINGS["ssim"]) == "stages=3, loss=mse+ssim"
+    assert describe_changes(SETTINGS["map_x4"]) == "map_height=256"
 
 
 def test_the_study_figure_draws_every_scene_and_setting(tmp_path):

@@ -10,7 +10,7 @@ import pandas as pd
 
 from ..core.names import IDW, NOISE_FLOOR
 from ..core.panorama import read_exr
-from ..scene.config import Scene
+from ..scene.config import STUDY_SELECTORS, Scene
 from .evaluate import heldout_scores, score
 from .metrics import TABLE_METRICS, Lpips
 
@@ -74,7 +74,7 @@ def study_rows(scene: str, setting: str, model: str, scores: pd.DataFrame, basel
 
 def describe_changes(setting: dict) -> str:
     """A setting's changes as one cell: `epochs_factor=4`, or `default` for none."""
-    return ", ".join(f"{key}={value}" for key, value in setting.items() if key != "models") or "default"
+    return ", ".join(f"{key}={value}" for key, value in setting.items() if key not in STUDY_SELECTORS) or "default"
 
 
 def study_table(runs: list[dict], settings: dict[str, dict]) -> pd.DataFrame:

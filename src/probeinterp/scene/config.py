@@ -101,6 +101,7 @@ STUDY_FACTORS = {"epochs_factor": "epochs", "width_factor": "width"}  # a study 
 # A study setting's changes to what its models train on rather than how: such a setting trains on a capture
 # of its own (the probes and the training grid at that map height or grid subsampling, study_capture_config).
 STUDY_CAPTURE_FACTORS = ("map_height", "grid_subsample")
+STUDY_SELECTORS = ("models", "scenes")  # which of the study's models and scenes a setting trains (default: all)
 
 
 def _check_study(config: dict, source: str) -> None:
@@ -110,11 +111,14 @@ def _check_study(config: dict, source: str) -> None:
         if scene not in config["scenes"]:
             raise ConfigError(f"{source}: study.scenes: '{scene}' is not in scenes (the study trains on its captures)")
     for name, setting in study["settings"].items():
+        for scene in setting.get("scenes", []):
+            if scene not in study["scenes"]:
+                raise ConfigError(f"{source}: study.settings.{name}.scenes: '{scene}' is not in study.scenes")
         for model in setting.get("models", study["models"]):
             if model not in study["models"]:
                 raise ConfigError(f"{source}: study.settings.{name}.models: '{model}' is not in study.models")
             allowed = set(config["training"][model]) | set(STUDY_FACTORS) | set(STUDY_CAPTURE_FACTORS)
-            unknown = sorted(set(setting) - {"models"} - allowed)
+            unknown = sorted(set(setting) - set(STUDY_SELECTORS) - allowed)
             if unknown:
                 raise ConfigError(f"{source}: study.settings.{name}: {model} has no option {', '.join(unknown)} "
                                   f"(limit the setting with `models:`)")
@@ -128,14 +132,14 @@ def study_runs(config: dict) -> list[tuple[str, str, str]]:
     """Every (scene, setting, model) the study trains."""
     study = config["study"]
     return [(scene, name, model) for scene in study["scenes"] for name, setting in study["settings"].items()
-            for model in setting.get("models", study["models"])]
+            if scene in setting.get("scenes", study["scenes"]) for model in setting.get("models", study["models"])]
 
 
 def study_settings(config: dict, setting: str, base: dict) -> dict:
     """A model's training settings in study setting `setting`: `base` (what the default run trains it with)
     changed as the setting says, with the study's validation split and patience."""
     changes = {key: value for key, value in config["study"]["settings"][setting].items()
-               if key != "models" and key not in STUDY_CAPTURE_FACTORS}
+               if key not in STUDY_SELECTORS and key not in STUDY_CAPTURE_FACTORS}
     settings = dict(base, validation=config["study"]["validation"], patience=config["study"]["patience"])
     for factor, key in STUDY_FACTORS.items():
         if factor in changes:

@@ -117,6 +117,7 @@ properties:
           description: "what differs from training.<model>: a factor on its epochs or width, or any of its own keys"
           properties:
             models: {type: array, uniqueItems: true, items: {enum: [cnn1, cnn2, cnn2_residual, cnn3]}, description: "only these of the study's models (default: all of them)"}
+            scenes: {type: array, uniqueItems: true, items: {type: string}, description: "only these of the study's scenes (default: all of them)"}
             epochs_factor: {type: number, exclusiveMinimum: 0}
             width_factor: {type: number, exclusiveMinimum: 0}
             lr: {type: number, exclusiveMinimum: 0}
