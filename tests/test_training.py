@@ -159,6 +159,9 @@ def test_circular_longitude_padding_makes_the_networks_equivariant_to_a_longitud
     probes, weights = torch.rand(2, 3, 3, 32, 64), torch.rand(2, 3)
     for padding, equivariant in (("circular", True), ("zeros", False)):
         model = build_model("cnn2", 32, width=8, fc_out=64, padding=padding).eval()
+        # the weight branch's features are a grid of their own, not rolled: made constant in longitude here
+        torch.nn.init.zeros_(model.weights_fc[-2].weight)
+        torch.nn.init.zeros_(model.weights_fc[-2].bias)
         rolled = probes.roll(32, dims=-1)  # by one cell of the 1 x 2 base grid, so every max-pool commutes
         with torch.inference_mode():
             out, out_rolled = model(probes, weights), model(rolled, weights)
@@ -270,9 +273,20 @@ def test_a_residual_cnn2_starts_as_the_idw_blend_of_its_probes_and_keeps_its_det
     torch.testing.assert_close(model(probes, weights), blend)
     indexed = model.forward_indexed(probes.flatten(0, 1), torch.arange(12).reshape(4, 3), weights)
     torch.testing.assert_close(indexed, blend)
-    # the paper's CNN2 starts from a near-uniform map instead
-    paper = build_model("cnn2", 32, width=8, fc_out=64)(probes, weights).detach()
-    assert paper.std(dim=(2, 3)).mean() < 0.1 * blend.std(dim=(2, 3)).mean()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_papers_cnn2_starts_from_an_output_that_depends_on_its_probes(seed):
+    # at the default config's size: under torch's default initialisation the output changed by 4e-4 of its
+    # mean or less (or was zero) when the probes turned upside down, and training found the mean map (He
+    # initialisation, networks.CNN2)
+    torch.manual_seed(seed)
+    model = build_model("cnn2", 64, width=24, fc_out=384)
+    weights = torch.softmax(torch.rand(4, 3), dim=1)
+    ramp = torch.linspace(0, 1, 64)[:, None].expand(4, 3, 3, 64, 128)
+    with torch.no_grad():
+        upright, flipped = model(ramp, weights), model(ramp.flip(-2), weights)
+    assert (upright - flipped).abs().mean() > 0.1 * upright.abs().mean()
 
 
 def test_a_residual_cnn2_trains_and_predicts_through_its_model_file(dataset, tmp_path):

@@ -86,6 +86,11 @@ class CNN2(nn.Module):
     upsampling after each but the last two. ReLU after every layer. With fewer `stages`, only the first
     `stages` encoder convolutions pool and decoder convolutions upsample.
 
+    Its convolutions and FC layers start from He initialisation (the paper names none): under torch's default
+    the 12 ReLU layers without normalisation between the probes and the output shrink the probes' signal
+    so far that the output at the start hardly depends on them (by ~2e-5 of its mean), and the network learns
+    the mean map of its samples, a near-uniform blur.
+
     `residual` (a declared deviation from the paper): the decoder's last convolution, zero at the start and
     without its ReLU, adds a correction to the IDW blend of the input maps, so the network starts as IDW
     (as CNN3 starts as the warp) instead of from a uniform map."""
@@ -121,10 +126,12 @@ class CNN2(nn.Module):
                 decoder.append(nn.Upsample(scale_factor=2, mode="nearest"))
             channels = width
         self.decoder = nn.Sequential(*decoder)
+        for layer in self.modules():
+            if isinstance(layer, (nn.Conv2d, nn.Linear)):
+                nn.init.kaiming_normal_(layer.weight, nonlinearity="relu")
+                nn.init.zeros_(layer.bias)
         if residual:
-            last_conv = self.decoder[-1]
-            nn.init.zeros_(last_conv.weight)
-            nn.init.zeros_(last_conv.bias)
+            nn.init.zeros_(self.decoder[-1].weight)
 
     def forward(self, probes: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
         """probes (batch, probes, 3, h, w), weights (batch, probes) -> (batch, 3, h, w)."""
