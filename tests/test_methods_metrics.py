@@ -49,7 +49,10 @@ def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
         hdr = method.predict([3.0, 1.0, 4.0])
         assert hdr.shape == (32, 64, 3) and np.isfinite(hdr).all()
         output = method.run(method.prepare([3.0, 1.0, 4.0]))
-        np.testing.assert_array_equal(to_ldr(hdr), method.to_image(output, method.exposure))
+        # the same map both ways, but for a value within float32 error of a half level (rounded in float32
+        # here and after a float64 decode and re-encode there): at most 1 level, at a few pixels in 10^3
+        both_ways = to_ldr(hdr).astype(int) - method.to_image(output, method.exposure).astype(int)
+        assert np.abs(both_ways).max() <= 1 and np.count_nonzero(both_ways) <= both_ways.size // 1000
         fast = CNNMethod.load(tmp_path / f"{name}.pt", fast=True)
         fast_ldr = fast.to_image(fast.run(fast.prepare([3.0, 1.0, 4.0])), fast.exposure)
         diff = np.abs(fast_ldr.astype(int) - to_ldr(hdr).astype(int))
