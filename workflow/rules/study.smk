@@ -4,9 +4,9 @@ use rule capture as capture_study with:
     params:
         capture=get_study_capture_params,
     log:
-        "results/logs/study/{scene}/{study_capture}/{capture_set}_capture.log",
+        "results/logs/study/{scene}/captures/{study_capture}/{capture_set}_capture.log",
     benchmark:
-        "results/benchmarks/study/{scene}/{study_capture}/{capture_set}_capture.tsv"
+        "results/benchmarks/study/{scene}/captures/{study_capture}/{capture_set}_capture.tsv"
 
 
 use rule pack_dataset as pack_study_dataset with:
@@ -20,9 +20,9 @@ use rule pack_dataset as pack_study_dataset with:
         scene=get_study_scene_config,
         encoding=config["training"]["encoding"],
     log:
-        "results/logs/study/{scene}/{study_capture}/dataset.log",
+        "results/logs/study/{scene}/captures/{study_capture}/dataset.log",
     benchmark:
-        "results/benchmarks/study/{scene}/{study_capture}/dataset.tsv"
+        "results/benchmarks/study/{scene}/captures/{study_capture}/dataset.tsv"
 
 
 use rule pack_reprojected as pack_study_reprojected with:
@@ -33,9 +33,9 @@ use rule pack_reprojected as pack_study_reprojected with:
     output:
         "results/{scene}/study/captures/{study_capture}/reprojected.npz",
     log:
-        "results/logs/study/{scene}/{study_capture}/reprojected.log",
+        "results/logs/study/{scene}/captures/{study_capture}/reprojected.log",
     benchmark:
-        "results/benchmarks/study/{scene}/{study_capture}/reprojected.tsv"
+        "results/benchmarks/study/{scene}/captures/{study_capture}/reprojected.tsv"
 
 
 rule train_study:
