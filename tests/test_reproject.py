@@ -80,8 +80,10 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
     # the nearest surface is at the true distance (walls are planes), except near the room's edges and
     # corners, where the meshes are chords of the corner
     true_depth = cast(query, [ROOM])[1]
+    # corners, where the meshes are chords of the corner and their cracks are splats, which lie SPLAT_STEPS
+    # pixel angles (10 % at this size) behind and spread to the next pixel
     relative = np.abs(result.depth / true_depth - 1)
-    assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.1
+    assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.15
 
 
 def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
@@ -102,7 +104,11 @@ def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
     front = np.isfinite(depth) & (normals[..., 2] < -0.5)
     drawn = np.isfinite(result.depth)
     assert front.sum() > 20 and (front & drawn).sum() >= 0.9 * front.sum()  # silhouette pixels may miss
-    assert np.abs(result.result[front & drawn] - truth[front & drawn]).mean() < 0.02
+    # its texture where the probes cover the whole pixel: at the silhouette, splats cover a share of it over
+    # the sky, which the truth, sampled at the pixel centre, does not
+    inside = front & (result.visibility.max(axis=0) > 0.99)
+    assert inside.sum() >= 0.8 * front.sum()
+    assert np.abs(result.result[inside] - truth[inside]).mean() < 0.02
 
 
 def test_a_thin_object_survives_as_point_splats():
@@ -114,6 +120,24 @@ def test_a_thin_object_survives_as_point_splats():
     on_pole = depth < 5.0
     warped = reproject(geometry, query).depth
     assert on_pole.any() and (warped[on_pole] < 5.5).mean() > 0.5
+
+
+def test_a_thin_objects_splats_move_smoothly_with_the_query():
+    """A pole under a pixel wide against the sky is all splats. Seen from a query moving a tenth of a pixel
+    a step, each splat covers the pixels around it by its bilinear share, so no pixel changes by more than a
+    part of the pole's contrast at any step (0.35 of it here, where the three probes' splats land a fraction
+    of a pixel apart), and the pole stays drawn. (A splat drawn into one pixel hops whole pixels: steps that
+    change a pixel by the full contrast, the render loop's flicker.)"""
+    pole = ((1.9, 0.0, 4.0), (2.02, 4.0, 4.12), False)
+    geometry = geometry_of([pole])
+    assert all(len(geometry.triangles(k)) == 0 for k in range(len(PROBES)))
+    start = np.array([0.0, 1.5, -0.5])
+    maps = [reproject(geometry, start + [0.02 * step, 0.0, 0.0]).result for step in range(21)]
+    sky = cast(start, [])[0]
+    contrast = np.abs(maps[0] - sky).max()
+    assert contrast > 0.5
+    assert max(np.abs(b - a).max() for a, b in zip(maps, maps[1:])) < 0.5 * contrast
+    assert min(np.abs(m - sky).max() for m in maps) > 0.5 * contrast
 
 
 def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes():

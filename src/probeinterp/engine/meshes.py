@@ -49,15 +49,19 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
                    "probes' hull), each times min(1, b_i / " f"{EDGE_FADE}" "), b_i the query's barycentric "
                    "coordinate, then normalised to sum 1; a probe of weight 0 is not rendered",
         "per_probe": "rasterise probe i's mesh from the query: its nearest surface per pixel (depth d_i, "
-                     "interpolated vertex colour c_i); the vertices on the mesh's border, and those its own "
-                     f"probe does not see it show (one-pixel-wide objects), are also drawn as one-pixel points "
-                     f"{SPLAT_STEPS} pixel angles behind their distance; where the probe saw sky (no vertex) "
-                     "its own map's colour is at infinity",
-        "occlusion": f"probe j hides probe i's pixel when d_j (1 + {AGREE_STEPS} pi / H) < d_i, H = {h} map "
-                     "rows (or when i covers nothing there), with strength min(1, w_j / "
-                     f"{OCCLUSION_FADE}); visibility_i = prod over j of (1 - strength_j hides_ij)",
-        "blend": "map = sum_i w_i visibility_i colour_i / sum_i w_i visibility_i, where colour_i is c_i, or "
-                 "the plain blend sum_i w_i probe_i where probe i covers nothing (a hole)",
+                     "interpolated vertex colour c_i, coverage a_i = 1); the vertices on the mesh's border, "
+                     "and those its own probe does not see it show (one-pixel-wide objects), are also drawn as "
+                     f"points {SPLAT_STEPS} pixel angles behind their distance, each spread over the 4 pixels "
+                     "around it by smoothstep-bilinear weights: a pixel's splat coverage is min(1, the sum of "
+                     f"the weights of the points within {AGREE_STEPS} pixel angles of its nearest point), its "
+                     "colour their weighted mean, drawn over the mesh where nearer; where the probe saw sky "
+                     "(no vertex) its own map's colour is at infinity",
+        "occlusion": f"probe j hides what probe i covers of a pixel when d_j (1 + {AGREE_STEPS} pi / H) < d_i, "
+                     f"H = {h} map rows, and what i leaves open (1 - a_i) wherever j covers, with strength "
+                     f"a_j min(1, w_j / {OCCLUSION_FADE}); visibility_i = prod over j of (1 - strength_j "
+                     "hides_ij), open_i the same for i's open share",
+        "blend": "map = (sum_i w_i (a_i visibility_i c_i + (1 - a_i) open_i P)) / sum_i w_i (a_i visibility_i "
+                 "+ (1 - a_i) open_i), P the plain blend sum_i w_i probe_i (the fill of holes)",
     }
 
 

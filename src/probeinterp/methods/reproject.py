@@ -6,14 +6,15 @@ mesh, two triangles a pixel quad, except where the surface is discontinuous. See
 each probe's mesh is ray cast through the query's pixel centres (Mitsuba's BVH, one per probe, built once:
 the cost is the pixels', whatever the triangles' size on screen), radiance interpolated barycentrically
 from the hit triangle's corners. A point-splat layer underneath keeps surfaces too thin to keep a triangle
-(a column one pixel wide), and each probe's sky (rays that escaped) stays in its direction, infinitely far.
-Each probe's nearest fragment per pixel is its view of the query's pixel.
+(a column one pixel wide), each splat spread over the four pixels around it so that what it covers moves
+continuously with the query, and each probe's sky (rays that escaped) stays in its direction, infinitely far.
+Each probe's nearest fragment per pixel, and the share of the pixel it covers, is its view of the query's pixel.
 
 Across probes, each is weighted by the paper's inverse-distance weight faded to zero as the query nears the
 simplex's edge opposite it (`blend_weights`), and the nearest surface occludes the others in proportion to
-its probe's weight: both go to zero before the query leaves the simplex, so no probe, and no surface only it
-sees, pops in or out at an edge. Pixels no probe saw (disocclusions) are holes, filled from the plain blend
-of the probes with the same weights.
+its probe's weight and coverage: both go to zero before the query leaves the simplex, so no probe, and no
+surface only it sees, pops in or out at an edge. Pixels no probe saw (disocclusions), and the share of a pixel
+that splats leave open, are filled from the plain blend of the probes with the same weights.
 """
 from __future__ import annotations
 
@@ -75,10 +76,12 @@ class Warp:
     read: a method's `run` reads only `result`; `evaluate` computes them all in one kernel (they share the
     visibility terms) before several are read."""
 
-    colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance (0 where it covers nothing).")
-    visibility = _field("visibility", "(k, h, w) in [0, 1]: the probe covers the pixel and no nearer surface hides it.")
+    colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance: its nearest fragment's (splats in front "
+                                 "of its mesh: their share over it), 0 where it covers nothing.")
+    visibility = _field("visibility", "(k, h, w) in [0, 1]: the share of the pixel the probe covers that no nearer "
+                                       "surface hides.")
     depth = _field("depth", "(h, w) distance from the query to the nearest visible surface (+inf: sky or hole).")
-    hole = _field("hole", "(h, w) bool: no probe covers the pixel, so it is filled from the plain blend.")
+    hole = _field("hole", "(h, w) bool: no probe covers any of the pixel, so it is the plain blend.")
     plain = _field("plain", "(h, w, 3) the probes' plain blend with the same weights, the hole fill.")
     result = _field("result", "(h, w, 3) the reprojected map, linear HDR.")
 
@@ -180,27 +183,67 @@ class ProbeView:
         self.nearest(dr.opaque(mi.Point3f, geometry.relative(geometry.positions[k])))  # compiles its splat kernels
 
     def nearest(self, query) -> tuple:
-        """(covered, depth, colour) Dr.Jit arrays over the query's pixels, evaluated: the probe's nearest
-        fragment in each pixel, mesh or splat. `query` is an opaque Point3f relative to the geometry's origin."""
+        """(coverage, depth, colour) Dr.Jit arrays over the query's pixels, evaluated: the share of each pixel
+        the probe covers (0-1) and its nearest fragment there, mesh or splats. `query` is an opaque Point3f
+        relative to the geometry's origin.
+
+        A mesh hit or the probe's sky covers its pixel. A splat is spread over the four pixels around where it
+        lands (smoothstep-bilinear weights), so a pixel's splat coverage is the sum (at most 1) of the weights
+        of the splats on its nearest splatted surface (within AGREE_STEPS pixel angles of the nearest), and it
+        changes continuously as the query moves: a splat landing in one pixel alone would hop from pixel to
+        pixel, a flicker of the splats' whole contrast. Splats in front of the mesh cover their share over
+        it; in front of the probe's sky they cover only their share."""
         mi, dr = self.mi, self.dr
-        covered, depth, colour = self.caster.cast(query)
+        covered, mesh_depth, mesh_colour = self.caster.cast(query)
+        coverage = mi.Float(covered)
         if not self.splat_count:
-            return covered, depth, colour
+            return coverage, mesh_depth, mesh_colour
         offset = self.splat_points - query
         distance = dr.norm(offset)
         safe = dr.select(distance > 0, distance, 1)
-        row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi)
-        col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi))
-        column = mi.UInt32(dr.floor(col))
-        pixel = (dr.minimum(mi.UInt32(row), self.height - 1) * self.width
-                 + dr.select(column >= self.width, column - self.width, column))
+        # the splat's position in pixel units, relative to the pixel centres (at half-integers)
+        row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi) - 0.5
+        col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi)) - 0.5
+        row0, col0 = dr.floor(row), dr.floor(col)
+        fraction_row, fraction_col = row - row0, col - col0
+        # smoothstep, not linear, weights: still a partition of unity, continuous, but a splat near a pixel
+        # centre stays in that pixel (held-out MSE as the single-pixel splats' in every scene, 1 % higher
+        # with linear weights in corridor)
+        fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (fraction_row, fraction_col))
         behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
-        dr.scatter_reduce(dr.ReduceOp.Min, depth, behind, pixel)  # splats in front of the mesh, or where it is missing
-        winners = behind <= dr.gather(mi.Float, depth, pixel)
-        dr.scatter(colour, self.splat_colours, pixel, winners)
-        dr.scatter(covered, True, pixel, winners)
-        dr.eval(covered, depth, colour)
-        return covered, depth, colour
+        corners = []
+        for d_row, row_weight in ((0, 1 - fraction_row), (1, fraction_row)):
+            r = dr.clip(mi.Int32(row0) + d_row, 0, self.height - 1)  # at the poles the row's edge keeps it
+            for d_col, col_weight in ((0, 1 - fraction_col), (1, fraction_col)):
+                c = mi.Int32(col0) + d_col
+                c = dr.select(c < 0, c + self.width, dr.select(c >= self.width, c - self.width, c))
+                corners.append((mi.UInt32(r * self.width + c), row_weight * col_weight))
+        pixels = self.height * self.width
+        splat_depth = dr.full(mi.Float, math.inf, pixels)
+        for pixel, weight in corners:
+            dr.scatter_reduce(dr.ReduceOp.Min, splat_depth, behind, pixel, weight > 0)
+        dr.eval(splat_depth)
+        agree = 1 + AGREE_STEPS * math.pi / self.height
+        weight_sum, colour_sum = dr.zeros(mi.Float, pixels), dr.zeros(mi.Color3f, pixels)
+        for pixel, weight in corners:
+            on_front = (weight > 0) & (behind <= dr.gather(mi.Float, splat_depth, pixel) * agree)
+            dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front)
+            dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, self.splat_colours * weight, pixel, on_front)
+        alpha = dr.minimum(weight_sum, 1)
+        splat_colour = colour_sum / dr.maximum(weight_sum, 1e-30)
+        front = (alpha > 0) & (splat_depth < mesh_depth)  # splats in front of the mesh, or where it is missing
+        # over the mesh, the splats' open share shows the mesh; over the probe's sky (no surface) it stays
+        # open, for the other probes' surfaces or the fill
+        mesh_hit = dr.isfinite(mesh_depth)
+        colour = dr.select(front, dr.select(mesh_hit, alpha * splat_colour + (1 - alpha) * mesh_colour, splat_colour),
+                           mesh_colour)
+        coverage = dr.select(front, dr.select(mesh_hit, 1, alpha), coverage)
+        # over the mesh, the depth goes from the mesh's to the splats' with their share: a splat spread onto the
+        # next pixel of a surface seen at a grazing angle, farther there than the splat's offset, barely moves it
+        depth = dr.select(front, dr.select(mesh_hit, alpha * splat_depth + (1 - alpha) * mesh_depth, splat_depth),
+                          mesh_depth)
+        dr.eval(coverage, depth, colour)
+        return coverage, depth, colour
 
 
 def _vectors(mi, array: np.ndarray, kind):
@@ -299,47 +342,50 @@ def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, no
 
 def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position) -> Warp:
     """Reproject probes (indices into `geometry`, with their blend weights, >= 0 and summing to 1) to
-    `position` (x, y, z); where no probe covers a pixel (a hole), the fill is the probes' plain blend with
-    the same weights. The query map has the probes' size. A probe of weight 0 contributes nothing, so it is
-    not cast. Every step after each probe's cast and splats is one Dr.Jit kernel; the query and the weights
-    are opaque inputs, not literals, so new queries and simplices run the kernels already compiled (Dr.Jit
-    compiles a variant per probe count and per pattern of aligned inputs, a few in all)."""
+    `position` (x, y, z); what no probe covers of a pixel (a hole, or the part of a pixel the splats leave
+    open) is filled from the probes' plain blend with the same weights. The query map has the probes' size.
+    A probe of weight 0 contributes nothing, so it is not cast. Every step after each probe's cast and splats
+    is one Dr.Jit kernel; the query and the weights are opaque inputs, not literals, so new queries and
+    simplices run the kernels already compiled (Dr.Jit compiles a variant per probe count and per pattern of
+    aligned inputs, a few in all)."""
     mi, dr = mitsuba()
     height, width = geometry.height, geometry.width
     pixels = height * width
     query = dr.opaque(mi.Point3f, geometry.relative(position))
     weight = [dr.opaque(mi.Float, float(w)) for w in weights]
-    # probe j hides probe i's fragment when j's surface is nearer by more than AGREE_STEPS pixel angles (a
-    # hole of i is hidden by anything j covers), in proportion to j's confidence: its weight, faded below
-    # OCCLUSION_FADE
+    # probe j hides what probe i covers of a pixel when j's surface is nearer by more than AGREE_STEPS pixel
+    # angles, and hides what i leaves open (filled from the plain blend) wherever j covers; in both, by the
+    # share of the pixel j covers times j's confidence: its weight, faded below OCCLUSION_FADE
     confidence = [dr.minimum(w / OCCLUSION_FADE, 1) for w in weight]
     views, maps = [], []
     for k, w in zip(probes, weights):
         view = geometry.view(int(k))
         maps.append(view.caster.map)
         views.append(view.nearest(query) if w > 0 else
-                     (dr.zeros(mi.Bool, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)))
+                     (dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)))
     plain = sum((w * m for w, m in zip(weight, maps)), mi.Color3f(0))
     agree = 1 + AGREE_STEPS * math.pi / height
-    visibility = []
-    for i, (covered_i, depth_i, _) in enumerate(views):
-        visible = mi.Float(1)
-        for j, (covered_j, depth_j, _) in enumerate(views):
+    visibility, open_visibility = [], []
+    for i, (_, depth_i, _) in enumerate(views):
+        visible, open_visible = mi.Float(1), mi.Float(1)
+        for j, (coverage_j, depth_j, _) in enumerate(views):
             if j != i:
-                hides = covered_j & ((depth_j * agree < depth_i) | ~covered_i)
-                visible *= dr.select(hides, 1 - confidence[j], 1)
+                strength = confidence[j] * coverage_j
+                visible *= dr.select(depth_j * agree < depth_i, 1 - strength, 1)
+                open_visible *= 1 - strength
         visibility.append(visible)
-    shares = [w * v for w, v in zip(weight, visibility)]
-    blended = sum((share * dr.select(covered, colour, plain) for share, (covered, _, colour) in zip(shares, views)),
-                  mi.Color3f(0))
-    result = blended / dr.maximum(sum(shares, mi.Float(0)), 1e-30)
+        open_visibility.append(open_visible)
+    covered_shares = [w * c * v for w, (c, _, _), v in zip(weight, views, visibility)]
+    open_shares = [w * (1 - c) * v for w, (c, _, _), v in zip(weight, views, open_visibility)]
+    blended = (sum((share * colour for share, (_, _, colour) in zip(covered_shares, views)), mi.Color3f(0))
+               + sum(open_shares, mi.Float(0)) * plain)
+    result = blended / dr.maximum(sum(covered_shares + open_shares, mi.Float(0)), 1e-30)
     near = mi.Float(math.inf)
-    for share, (covered, depth, _) in zip(shares, views):
-        near = dr.minimum(near, dr.select(covered & (share > 0), depth, math.inf))
-    hole = ~functools.reduce(operator.or_, (covered for covered, _, _ in views))
+    for share, (_, depth, _) in zip(covered_shares, views):
+        near = dr.minimum(near, dr.select(share > 0, depth, math.inf))
+    hole = functools.reduce(operator.and_, (coverage == 0 for coverage, _, _ in views))
     return Warp(height, width, {"colours": [colour for _, _, colour in views],
-                                "visibility": [dr.select(covered, v, 0)
-                                               for v, (covered, _, _) in zip(visibility, views)],
+                                "visibility": [c * v for v, (c, _, _) in zip(visibility, views)],
                                 "depth": near, "hole": hole, "plain": plain, "result": result})
 
 
