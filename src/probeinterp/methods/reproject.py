@@ -76,8 +76,8 @@ class Warp:
     read: a method's `run` reads only `result`; `evaluate` computes them all in one kernel (they share the
     visibility terms) before several are read."""
 
-    colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance: its nearest fragment's (splats in front "
-                                 "of its mesh: their share over it), 0 where it covers nothing.")
+    colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance: its nearest fragment's "
+                                 "(splats in front of its mesh: their share over it), 0 where it covers nothing.")
     visibility = _field("visibility", "(k, h, w) in [0, 1]: the share of the pixel the probe covers that no nearer "
                                        "surface hides.")
     depth = _field("depth", "(h, w) distance from the query to the nearest visible surface (+inf: sky or hole).")
@@ -178,8 +178,13 @@ class ProbeView:
         splats = np.flatnonzero(geometry.valid[k] & ~(shown & inside))
         self.splat_count = len(splats)
         self.splat_points = _vectors(mi, vertices[splats], mi.Point3f)
-        self.splat_colours = _vectors(mi, geometry.colours[k][splats], mi.Color3f)
-        dr.eval(self.splat_points, self.splat_colours)
+        # one lane per splat and pixel around it, four a splat: the splat and the corner's row and column
+        # offsets (0 or 1), so that spreading the splats is one pass over 4 x their count
+        corners = np.tile(np.arange(4), len(splats))
+        self.corner_splat = mi.UInt32(np.repeat(np.arange(len(splats)), 4))
+        self.corner_row, self.corner_col = mi.Bool(corners >= 2), mi.Bool(corners % 2 == 1)
+        self.corner_colours = _vectors(mi, np.repeat(geometry.colours[k][splats], 4, axis=0), mi.Color3f)
+        dr.eval(self.splat_points, self.corner_splat, self.corner_row, self.corner_col, self.corner_colours)
         self.nearest(dr.opaque(mi.Point3f, geometry.relative(geometry.positions[k])))  # compiles its splat kernels
 
     def nearest(self, query) -> tuple:
@@ -204,31 +209,30 @@ class ProbeView:
         # the splat's position in pixel units, relative to the pixel centres (at half-integers)
         row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi) - 0.5
         col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi)) - 0.5
+        behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
+        # each splat's corners (the projection once a splat: its trigonometry is the cost)
+        row, col, behind = (dr.gather(mi.Float, value, self.corner_splat) for value in (row, col, behind))
         row0, col0 = dr.floor(row), dr.floor(col)
-        fraction_row, fraction_col = row - row0, col - col0
         # smoothstep, not linear, weights: still a partition of unity, continuous, but a splat near a pixel
         # centre stays in that pixel (held-out MSE as the single-pixel splats' in every scene, 1 % higher
         # with linear weights in corridor)
-        fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (fraction_row, fraction_col))
-        behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
-        corners = []
-        for d_row, row_weight in ((0, 1 - fraction_row), (1, fraction_row)):
-            r = dr.clip(mi.Int32(row0) + d_row, 0, self.height - 1)  # at the poles the row's edge keeps it
-            for d_col, col_weight in ((0, 1 - fraction_col), (1, fraction_col)):
-                c = mi.Int32(col0) + d_col
-                c = dr.select(c < 0, c + self.width, dr.select(c >= self.width, c - self.width, c))
-                corners.append((mi.UInt32(r * self.width + c), row_weight * col_weight))
+        fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (row - row0, col - col0))
+        weight = (dr.select(self.corner_row, fraction_row, 1 - fraction_row)
+                  * dr.select(self.corner_col, fraction_col, 1 - fraction_col))
+        r = dr.clip(mi.Int32(row0) + dr.select(self.corner_row, 1, 0), 0, self.height - 1)  # the poles keep it
+        c = mi.Int32(col0) + dr.select(self.corner_col, 1, 0)
+        c = dr.select(c < 0, c + self.width, dr.select(c >= self.width, c - self.width, c))
+        pixel, lands = mi.UInt32(r * self.width + c), weight > 0
         pixels = self.height * self.width
+        atomic = dr.ReduceMode.Direct  # plain atomics: the default copies the pixel buffers once a thread
         splat_depth = dr.full(mi.Float, math.inf, pixels)
-        for pixel, weight in corners:
-            dr.scatter_reduce(dr.ReduceOp.Min, splat_depth, behind, pixel, weight > 0)
+        dr.scatter_reduce(dr.ReduceOp.Min, splat_depth, behind, pixel, lands, mode=atomic)
         dr.eval(splat_depth)
         agree = 1 + AGREE_STEPS * math.pi / self.height
+        on_front = lands & (behind <= dr.gather(mi.Float, splat_depth, pixel) * agree)
         weight_sum, colour_sum = dr.zeros(mi.Float, pixels), dr.zeros(mi.Color3f, pixels)
-        for pixel, weight in corners:
-            on_front = (weight > 0) & (behind <= dr.gather(mi.Float, splat_depth, pixel) * agree)
-            dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front)
-            dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, self.splat_colours * weight, pixel, on_front)
+        dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front, mode=atomic)
+        dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, self.corner_colours * weight, pixel, on_front, mode=atomic)
         alpha = dr.minimum(weight_sum, 1)
         splat_colour = colour_sum / dr.maximum(weight_sum, 1e-30)
         front = (alpha > 0) & (splat_depth < mesh_depth)  # splats in front of the mesh, or where it is missing
