@@ -262,6 +262,21 @@ def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path)
         assert row["shared_coverage"] > 0.99 and row["relative_difference"] < 1e-3, row
 
 
+def test_exported_meshes_seen_from_behind_render_as_the_warp_sees_them(tmp_path):
+    """Probes in front of a floating box mesh only its front face, a sheet; a query behind the box sees that
+    sheet from its back, as the warp does (a one-sided render, an area emitter, saw those pixels black)."""
+    from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
+
+    box = ((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)
+    probes = np.array([[-0.2, 1.5, 0.0], [0.2, 1.5, 0.0], [0.0, 1.7, -0.2]])
+    triangulation = Triangulation(["a", "b", "c"], probes[:, [0, 2]], np.array([[0, 1, 2]]))
+    method = Reprojection(geometry_of([box], probes), triangulation)
+    export_probe_meshes(method, tmp_path)
+    report = check_probe_meshes(method, tmp_path, [0.0, 1.5, 5.5])
+    for row in report["probes"]:
+        assert row["pixels"] > 20 and row["relative_difference"] < 1e-3, row
+
+
 def test_the_warp_benchmark_times_reproject_beside_idw_on_a_scenes_probes(tmp_path):
     from probeinterp.evaluation.bench import warp_times
 

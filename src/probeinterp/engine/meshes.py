@@ -48,7 +48,9 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
         "weights": "the paper's IDW weights over the enclosing Delaunay simplex (the closest one outside the "
                    "probes' hull), each times min(1, b_i / " f"{EDGE_FADE}" "), b_i the query's barycentric "
                    "coordinate, then normalised to sum 1; a probe of weight 0 is not rendered",
-        "per_probe": "rasterise probe i's mesh from the query: its nearest surface per pixel (depth d_i, "
+        "per_probe": "rasterise probe i's mesh from the query, both faces (no back-face culling: the "
+                     "triangles wind as the probe's pixel grid does, so some are seen from behind): its "
+                     "nearest surface per pixel (depth d_i, "
                      "interpolated vertex colour c_i, coverage a_i = 1); the vertices on the mesh's border, "
                      "and those its own probe does not see it show (one-pixel-wide objects), are also drawn as "
                      f"points {SPLAT_STEPS} pixel angles behind their distance, each spread over the 4 pixels "
@@ -92,18 +94,20 @@ def export_probe_meshes(reprojection: Reprojection, out_dir: str | Path) -> dict
 
 def render_meshes(paths: list[Path], position, height: int) -> list[np.ndarray]:
     """Each PLY in `paths` rendered alone by Mitsuba from `position` through pixel centres of a latlong map
-    (height, 2 height): its vertex colour as emitted radiance where a ray hits it, NaN where none does."""
+    (height, 2 height): its interpolated vertex colour where a ray first hits it, from either side, NaN where
+    none does."""
     mi, dr = mitsuba()
     d = pixel_directions(height, 2 * height).reshape(-1, 3)
     renders = []
     for path in paths:
-        scene = mi.load_dict({"type": "scene", "mesh": {"type": "ply", "filename": str(path),
-                                                          "emitter": {"type": "area", "radiance": {
-                                                              "type": "mesh_attribute", "name": "vertex_color"}}}})
+        scene = mi.load_dict({"type": "scene", "mesh": {"type": "ply", "filename": str(path)}})
         ray = mi.Ray3f(mi.Point3f(*[float(c) for c in position]),
                        mi.Vector3f(mi.Float(d[:, 0]), mi.Float(d[:, 1]), mi.Float(d[:, 2])))
         si = scene.ray_intersect(ray)
-        radiance = dr.select(si.is_valid(), si.emitter(scene).eval(si), mi.Color3f(math.nan))
+        # the attribute itself, not an area emitter of it: emitters are one-sided, and a probe's triangles face
+        # wherever its pixel grid winds them, so a query beside a grazing surface sees some from behind
+        hit = si.is_valid()
+        radiance = dr.select(hit, si.shape.eval_attribute_3("vertex_color", si, hit), mi.Color3f(math.nan))
         renders.append(np.asarray(radiance.numpy()).T.reshape(height, 2 * height, 3))
     return renders
 
