@@ -49,6 +49,16 @@ ROOM = ((-6.0, 0.0, -6.0), (6.0, 4.0, 6.0), True)
 PROBES = np.array([[-2.0, 1.5, -2.0], [2.5, 1.5, -1.5], [0.0, 1.5, 2.5]])
 
 
+# a box floating against the sky, and three probes in front of it that see only its front face
+FLOATING_BOX = ((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)
+BOX_PROBES = np.array([[-0.2, 1.5, 0.0], [0.2, 1.5, 0.0], [0.0, 1.7, -0.2]])
+
+
+def one_triangle(probes=PROBES) -> Triangulation:
+    """The triangulation of three probes a, b, c: one triangle."""
+    return Triangulation(["a", "b", "c"], probes[:, [0, 2]], np.array([[0, 1, 2]]))
+
+
 def geometry_of(boxes, probes=PROBES, height=H) -> ProbeGeometry:
     maps, depths, normals = zip(*(cast(p, boxes, height) for p in probes))
     return ProbeGeometry(np.stack(maps), np.stack(depths), np.stack(normals), probes)
@@ -78,10 +88,9 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
     assert result.hole.mean() < 0.01
     assert error < 0.005 and error < 0.05 * idw_error, (error, idw_error)
     # the nearest surface is at the true distance (walls are planes), except near the room's edges and
-    # corners, where the meshes are chords of the corner
-    true_depth = cast(query, [ROOM])[1]
     # corners, where the meshes are chords of the corner and their cracks are splats, which lie SPLAT_STEPS
     # pixel angles (10 % at this size) behind and spread to the next pixel
+    true_depth = cast(query, [ROOM])[1]
     relative = np.abs(result.depth / true_depth - 1)
     assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.15
 
@@ -89,11 +98,9 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
 def test_an_occluder_is_kept_in_front_and_its_disocclusion_is_a_hole():
     """Three probes see a floating box against the sky; seen from beside them, the sky the box hid from
     every probe is a hole, filled from the IDW blend, and the box itself is drawn where it now is."""
-    box = ((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)
-    probes = np.array([[-0.2, 1.5, 0.0], [0.2, 1.5, 0.0], [0.0, 1.7, -0.2]])
-    geometry = geometry_of([box], probes)
+    geometry = geometry_of([FLOATING_BOX], BOX_PROBES)
     query = np.array([1.5, 1.5, 0.5])
-    truth, depth, normals = cast(query, [box])
+    truth, depth, normals = cast(query, [FLOATING_BOX])
     result = reproject(geometry, query)
     hole = result.hole
     assert hole.any()
@@ -142,7 +149,7 @@ def test_a_thin_objects_splats_move_smoothly_with_the_query():
 
 def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes():
     geometry = geometry_of([ROOM])
-    triangulation = Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]]))
+    triangulation = one_triangle()
     method = Reprojection(geometry, triangulation)
     query = np.array([0.3, 1.2, -0.4])
     prepared = method.prepare(query)
@@ -252,7 +259,7 @@ def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path)
     from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
 
     geometry = geometry_of([ROOM])
-    triangulation = Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]]))
+    triangulation = one_triangle()
     method = Reprojection(geometry, triangulation)
     info = export_probe_meshes(method, tmp_path)
     assert sorted(p.name for p in tmp_path.glob("*.ply")) == ["a.ply", "b.ply", "c.ply"]
@@ -267,10 +274,7 @@ def test_exported_meshes_seen_from_behind_render_as_the_warp_sees_them(tmp_path)
     sheet from its back, as the warp does (a one-sided render, an area emitter, saw those pixels black)."""
     from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
 
-    box = ((-0.5, 1.0, 3.0), (0.5, 2.0, 4.0), False)
-    probes = np.array([[-0.2, 1.5, 0.0], [0.2, 1.5, 0.0], [0.0, 1.7, -0.2]])
-    triangulation = Triangulation(["a", "b", "c"], probes[:, [0, 2]], np.array([[0, 1, 2]]))
-    method = Reprojection(geometry_of([box], probes), triangulation)
+    method = Reprojection(geometry_of([FLOATING_BOX], BOX_PROBES), one_triangle(BOX_PROBES))
     export_probe_meshes(method, tmp_path)
     report = check_probe_meshes(method, tmp_path, [0.0, 1.5, 5.5])
     for row in report["probes"]:
@@ -284,7 +288,7 @@ def test_the_warp_benchmark_times_reproject_beside_idw_on_a_scenes_probes(tmp_pa
     for name, position in zip("abc", PROBES):
         rgb, depth, normals = cast(position, [ROOM], height=32)
         write_exr(tmp_path / "room" / "probes" / f"{name}.exr", rgb, position, depth, normals)
-    Triangulation(["a", "b", "c"], PROBES[:, [0, 2]], np.array([[0, 1, 2]])).to_json(tmp_path / "room" / "triangulation.json")
+    one_triangle().to_json(tmp_path / "room" / "triangulation.json")
     rows = warp_times(tmp_path / "room", [32, 64], repeats=2)
     assert [row["map_size"] for row in rows] == ["64x32", "128x64"]
     assert all(row["reproject_ms"] > 0 and row["idw_ms"] > 0 and row["reproject_vs_idw"] > 0 for row in rows)
