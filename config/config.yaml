@@ -2,6 +2,7 @@
 scenes: [building, room, forest, corridor, city, courtyard]
 scenes_dir: scenes
 grid_subsample: 2          # every 2nd grid line: about a quarter of each paper grid
+grid_subsample_by_scene: {city: 4}  # the paper's largest grid (1210 positions): 89 samples, not 345 (README)
 render: {height: 64, width: 128, spp: 64, evaluation_spp: 128, max_depth: 5, seed: 0}  # x each scene's spp scales
 capture: {grid_shards: 2}
 heldout: {count: 20, seed: 7}
@@ -11,11 +12,13 @@ training:
   seed: 0
   checkpoint_every: 10
   mixed_precision: true
-  cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 300, lr: 0.0005}
-  cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}
-  cnn2_residual: {width: 24, fc_out: 384, batch_size: 16, epochs: 150, lr: 0.0005}  # CNN2 correcting IDW: as cnn2
+  # cosine-decayed rates for 2/3 of the epochs the constant rate had (300 / 150): held-out MSE x IDW room CNN1
+  # 0.51 against 0.57, building 0.82 against 0.88; CNN2 0.82 against 0.72 and 0.95 against 0.92 (docs/methods.md)
+  cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 200, lr: 0.0005, lr_schedule: cosine}
+  cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 100, lr: 0.0005, lr_schedule: cosine}
+  cnn2_residual: {width: 24, fc_out: 384, batch_size: 16, epochs: 100, lr: 0.0005, lr_schedule: cosine}  # CNN2 correcting IDW: as cnn2
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, loss: mse+gradient, loss_weight: 0.5}
-compression: {models: [cnn1, cnn2], variants: [int8], pruning: {ratio: 0.25, epochs: 30}}  # pruned too: config/pruning.yaml
+compression: {models: [cnn1, cnn2], variants: [], pruning: {ratio: 0.25, epochs: 30}}  # int8: config/compression.yaml, + pruned: config/pruning.yaml
 engine: {roughness: [0.0, 0.25, 0.5, 0.75, 1.0], samples: 64}  # GGX chain of A-D maps and the rough sphere
 evaluation: {bootstrap_samples: 2000}
 speed:

@@ -15,6 +15,7 @@ study:
     default: {}
     epochs_x4: {epochs_factor: 4}
     epochs_x16: {epochs_factor: 16}
+    constant_rate: {lr_schedule: constant, epochs_factor: 1.5}  # the paper's constant rate, 300 / 150 epochs (the default before its cosine)
     width_x2: {width_factor: 2}
     stages_3: {stages: 3}     # the paper's 16 x 8 base grid at 128 x 64
     gradient_loss: {loss: mse+gradient, loss_weight: 0.1}

@@ -125,6 +125,24 @@ def test_grid_subsample_keeps_every_kth_line(make_scene, mini_config):
     assert len(full.grid) == 100 and len(coarse.grid) == 25
 
 
+def test_a_scene_of_its_own_grid_subsample_thins_that_scene_alone(make_scene, mini_config, tmp_path):
+    spec = base_scene_spec()
+    spec["points"]["B"] = [4.5, 6.5]
+    config = dict(mini_config, grid_subsample=1, grid_subsample_by_scene={"coarse": 2})
+    coarse, full = make_scene(spec, "coarse", config), make_scene(spec, "full", config)
+    assert len(coarse.grid) == 25 and len(full.grid) == 100
+    config["scenes_dir"] = str(tmp_path / "scenes")
+    # a job of one scene holds that scene's subsampling; a job of several scenes, every one's
+    assert scene_config(config, ["grid"], "coarse") == {"scenes_dir": config["scenes_dir"], "grid_subsample": 2}
+    assert scene_config(config, ["grid"], "full") == {"scenes_dir": config["scenes_dir"], "grid_subsample": 1}
+    assert scene_config(config, ["grid"])["grid_subsample_by_scene"] == {"coarse": 2}
+    config |= {"speed": dict(config["speed"], variants=[]), "study": dict(config["study"], scenes=[], settings={}),
+               "stack_of_planes": {"scenes": []}}
+    validate_config(dict(config, scenes=["coarse", "full"]))
+    with pytest.raises(ConfigError, match=r"grid_subsample_by_scene: 'cooarse' names no scene file in .*scenes/"):
+        validate_config(dict(config, scenes=["coarse"], grid_subsample_by_scene={"cooarse": 2}))
+
+
 def test_geometry_does_not_depend_on_the_config(make_scene, mini_config):
     spec = base_scene_spec()
     spec["points"]["B"] = [4.5, 6.5]

@@ -62,10 +62,13 @@ def test_loss_falls(dataset, tmp_path, model):
     assert len(saved["triangulation"]["probes"]) == 5
 
 
-def test_killed_training_resumes_from_its_checkpoint(dataset, tmp_path, monkeypatch):
+@pytest.mark.parametrize("lr_schedule", ["constant", "cosine"])
+def test_killed_training_resumes_from_its_checkpoint(dataset, tmp_path, monkeypatch, lr_schedule):
+    """A resumed run is the uninterrupted one, epoch by epoch: weights, optimiser and the rate's schedule."""
     import probeinterp.learning.training as training
 
-    kwargs = dict(width=8, fc_out=64, batch_size=5, lr=1e-3, threads=1, checkpoint_every=2, progress=False)
+    kwargs = dict(width=8, fc_out=64, batch_size=5, lr=1e-3, threads=1, checkpoint_every=2, progress=False,
+                  lr_schedule=lr_schedule)
     full = train("cnn1", dataset, tmp_path / "full.pt", epochs=6, history_path=tmp_path / "full.csv", **kwargs)
 
     calls = {"n": 0}
@@ -87,6 +90,25 @@ def test_killed_training_resumes_from_its_checkpoint(dataset, tmp_path, monkeypa
     np.testing.assert_allclose(np.loadtxt(tmp_path / "run.csv", delimiter=",", skiprows=1)[:, 1],
                                np.loadtxt(tmp_path / "full.csv", delimiter=",", skiprows=1)[:, 1], rtol=1e-4)
     assert resumed["last_loss"] == pytest.approx(full["last_loss"], rel=1e-4)
+
+
+def test_a_cosine_schedule_decays_the_rate_to_zero_over_the_epochs(dataset, tmp_path, monkeypatch):
+    rates = []
+    real_step = torch.optim.Adam.step
+
+    def recording_step(self, *args, **kwargs):
+        rates.append(self.param_groups[0]["lr"])
+        return real_step(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.Adam, "step", recording_step)
+    summary = train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=25, epochs=4, lr=1e-3,
+                    lr_schedule="cosine", threads=1, progress=False)
+    assert summary["lr_schedule"] == "cosine"
+    # one step an epoch (25 samples, batch 25): lr * (1 + cos(pi * epoch / 4)) / 2
+    np.testing.assert_allclose(rates, [1e-3 * (1 + np.cos(np.pi * k / 4)) / 2 for k in range(4)], rtol=1e-6)
+    with pytest.raises(TrainingError, match=r"s/cnn1: unknown lr_schedule 'linear'"):
+        train("cnn1", dataset, tmp_path / "x.pt", width=8, batch_size=5, epochs=1, lr=1e-3, lr_schedule="linear",
+              scene="s", progress=False)
 
 
 def test_exploding_loss_stops_with_a_clear_error(dataset, tmp_path):
@@ -218,6 +240,12 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
     twin = timing_twin(method, 64)
     assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+    # the twins of the plain and the optimised model, and of the reprojection itself, build one warp between them
+    shared = {}
+    twins = [timing_twin(m, 64, shared=shared) for m in (method, CNNMethod.load(tmp_path / "cnn3.pt", fast=True))]
+    assert len(shared) == 1 and twins[0].reprojection is twins[1].reprojection
+    assert timing_twin(method.reprojection, 64, shared=shared) is twins[0].reprojection
+    np.testing.assert_array_equal(twins[1].run(twins[1].prepare([3.0, 1.0, 4.0])).shape, (1, 3, 64, 128))
     with np.load(tmp_path / "warps.npz") as packed:
         np.savez(tmp_path / "short.npz", **{k: packed[k][:-1] if k in ("features", "names") else packed[k]
                                             for k in packed.files})

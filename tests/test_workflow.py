@@ -114,6 +114,9 @@ def test_heldout_tables(mini_results):
 def test_training_tables(mini_results):
     loss = pd.read_csv(mini_results / "tables" / "loss.csv")
     assert len(loss) == N * len(MODELS) and (loss["last_loss"] > 0).all()
+    # the default config's schedules, which the mini config keeps: cosine for the paper's CNNs, CNN3's constant
+    schedules = loss.groupby("model")["lr_schedule"].unique().map(list).to_dict()
+    assert schedules == {"cnn1": ["cosine"], "cnn2": ["cosine"], "cnn2_residual": ["cosine"], "cnn3": ["constant"]}
     assert len(pd.read_csv(mini_results / "tables" / "training_time.csv")) == N * len(MODELS)
     assert (mini_results / "building" / "reprojected.npz").is_file()
 

@@ -25,6 +25,7 @@ MODELS = list(CNN_METHODS)
 POINTS = list(pi_config.POINT_NAMES)
 PREFILTER_METHODS = config["engine"]["prefilter_methods"]
 COMPRESSED_MODELS = config["compression"]["models"]
+COMPRESSION_VARIANTS = config["compression"]["variants"]  # none: no compression table (the default's budget)
 FIGURE_POINTS = ["A", "C"]  # one point in the training set, one outside (paper Fig 6)
 CONDA_ENV = "../../environment.yml"
 # Snakemake lowers a rule's threads to --cores: a timing job asking for more than any machine has gets
@@ -67,14 +68,15 @@ def capture_priority(wildcards):
 def get_capture_params(wildcards):
     """Only what this capture set depends on: a config change re-renders the sets it affects, no others
     (its `scene`, what the capture loads its scene under, is get_scene_config's of the set)."""
-    return capture_params(wildcards.capture_set, config)
+    return capture_params(wildcards.capture_set, config, wildcards.scene)
 
 
 def get_scene_config(*capture_sets):
     """A `scene` param, the config a job's script loads its scenes under (load_scene): of the config, only
     what the positions of `capture_sets` (probes, points, grid, heldout) are drawn from, so that an edit of
-    grid_subsample or heldout re-runs only the jobs that use the grid or the held-out set."""
-    return pi_config.scene_config(config, capture_sets)
+    grid_subsample or heldout re-runs only the jobs that use the grid or the held-out set (of a job's own
+    scene: grid_subsample_by_scene)."""
+    return lambda wildcards: pi_config.scene_config(config, capture_sets, wildcards.get("scene"))
 
 
 def get_scene_file(wildcards):
@@ -185,17 +187,21 @@ def get_all_method_inputs(wildcards):
     }
 
 
+def get_compression_table():
+    """The compression table where the config asks for compressed variants, else nothing."""
+    return ["results/tables/compression.csv"] if COMPRESSION_VARIANTS else []
+
+
 def get_compression_inputs(wildcards):
     """Each compressed model's files: its torch model and ONNX export, and the variants the config asks for."""
     scene = get_scene(wildcards).name
-    variants = config["compression"]["variants"]
     inputs = {}
     for model in COMPRESSED_MODELS:
         inputs[f"{model}_model"] = f"results/{scene}/models/{model}.pt"
         inputs[f"{model}_onnx"] = f"results/{scene}/models/{model}.onnx"
-        if "int8" in variants:
+        if "int8" in COMPRESSION_VARIANTS:
             inputs[f"{model}_int8"] = f"results/{scene}/models/{model}_int8.onnx"
-        if "pruned" in variants:
+        if "pruned" in COMPRESSION_VARIANTS:
             inputs[f"{model}_pruned"] = f"results/{scene}/models/compressed/{model}_pruned.pt"
     return inputs
 
@@ -247,7 +253,8 @@ def get_final_outputs():
         *(["results/tables/stack.csv"] if STACK_SCENES else []),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
-        *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff", "compression"]),
+        *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),
+        *get_compression_table(),
         "results/figures/tradeoff.png",
         "results/figures/smoothness.png",
         *expand("results/{scene}/models/{model}.onnx", scene=SCENES, model=MODELS),

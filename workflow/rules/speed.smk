@@ -36,7 +36,7 @@ rule tradeoff:
         timing="results/tables/timing.csv",
         heldout="results/tables/heldout.csv",
         variants=get_variant_tables(),
-        compression="results/tables/compression.csv",
+        compression=get_compression_table(),
     output:
         table=report("results/tables/tradeoff.csv", caption="../report/tradeoff.rst", category="Speed"),
         figure=report("results/figures/tradeoff.png", caption="../report/tradeoff.rst", category="Speed"),

@@ -6,7 +6,8 @@ from probeinterp.evaluation.tables import compressed_variants, tradeoff_table, w
 
 with logged(snakemake.log[0]):
     variants = [pd.read_csv(path) for path in snakemake.input.variants]
-    variants.append(compressed_variants(pd.read_csv(snakemake.input.compression)))
+    if snakemake.input.compression:  # a config without compressed variants has no compression table
+        variants.append(compressed_variants(pd.read_csv(snakemake.input.compression[0])))
     frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout),
                            pd.concat(variants, ignore_index=True))
     write_layout_table(frame, "tradeoff", snakemake.output.table)

@@ -26,7 +26,7 @@ def capture_settings(capture_set: str, render: dict, grid_shards: int) -> dict:
             "seed": render["seed"] + 1 if repeat else render["seed"]}
 
 
-def capture_params(capture_set: str, config: dict) -> dict:
+def capture_params(capture_set: str, config: dict, scene: str | None = None) -> dict:
     """Everything one capture set's panoramas depend on besides the scene file: `render`, capture()'s
     keyword arguments, and `scene`, the config load_scene draws its positions from (scene_config: the grid's
     subsampling; for the held-out set also heldout.*, which keeps its distance from the grid). A capture
@@ -34,4 +34,4 @@ def capture_params(capture_set: str, config: dict) -> dict:
     render = config["render"]
     settings = capture_settings(capture_set, render, config["capture"]["grid_shards"])
     return {"render": {"height": render["height"], "max_depth": render["max_depth"], **settings},
-            "scene": scene_config(config, [settings["capture_set"]])}
+            "scene": scene_config(config, [settings["capture_set"]], scene)}

@@ -80,8 +80,10 @@ def read_summaries(paths: list[str | Path]) -> pd.DataFrame:
 
 
 def loss_table(summaries: pd.DataFrame) -> pd.DataFrame:
-    """Paper Table 1: the last epoch's loss per scene and model (with the size the scene used)."""
-    return summaries[["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "last_loss"]]
+    """Paper Table 1: the last epoch's loss per scene and model (with the size the scene used, and what it was
+    trained under: the loss and the learning rate's schedule)."""
+    return summaries[["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss", "lr_schedule",
+                      "last_loss"]]
 
 
 def training_time_table(summaries: pd.DataFrame) -> pd.DataFrame:

@@ -56,14 +56,15 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
 
 
 @singledispatch
-def timing_twin(method, height: int, seed: int = 0):
+def timing_twin(method, height: int, seed: int = 0, shared: dict | None = None):
     """The same method at another map size, for timing only: time does not depend on weight or pixel
-    values, so twins have random ones (their `inputs_label` says so) and are never scored."""
+    values, so twins have random ones (their `inputs_label` says so) and are never scored. `shared` keeps
+    the twins' warps by scene geometry, so that reproject's and cnn3's twins build their probe meshes once."""
     raise TypeError(f"{type(method).__name__} has no timing twin at another map size")
 
 
 @timing_twin.register
-def _(method: ProbeBlend, height: int, seed: int = 0) -> ProbeBlend:
+def _(method: ProbeBlend, height: int, seed: int = 0, shared: dict | None = None) -> ProbeBlend:
     """The same blend over random probe maps."""
     rng = np.random.default_rng(seed)
     maps = rng.uniform(0, 2, (len(method.probe_maps), height, 2 * height, 3)).astype(np.float32)
@@ -71,38 +72,44 @@ def _(method: ProbeBlend, height: int, seed: int = 0) -> ProbeBlend:
 
 
 @timing_twin.register
-def _(method: Reprojection, height: int, seed: int = 0) -> Reprojection:
+def _(method: Reprojection, height: int, seed: int = 0, shared: dict | None = None) -> Reprojection:
     """The same scene's probes, each probe's geometry upsampled (nearest pixel: depth, normals and sky as
     captured, in larger blocks), with random radiance. The warp's cost follows the geometry (triangles kept,
     pixels they cover), not the radiance."""
     g = method.geometry
+    key = (g.depths.tobytes(), g.positions.tobytes(), height, seed)  # a CNN3 file's geometry is the probes'
+    if shared is not None and key in shared:
+        return shared[key]
     factor = height / g.height
     rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
     cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
     depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
     normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
     maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
-    return Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation,
+    twin = Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation,
                         f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})")
+    if shared is not None:
+        shared[key] = twin
+    return twin
 
 
 @timing_twin.register
-def _(method: CNNMethod, height: int, seed: int = 0) -> CNNMethod:
+def _(method: CNNMethod, height: int, seed: int = 0, shared: dict | None = None) -> CNNMethod:
     """The same architecture with untrained weights and random probe maps (a depth-aware model: its
-    reprojection's twin geometry); an optimised model's twin keeps its bf16 decision."""
+    reprojection's twin); an optimised model's twin keeps its bf16 decision."""
     torch.manual_seed(seed)
     maps = torch.randint(0, 256, (len(method.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
-    geometry = timing_twin(method.reprojection, height, seed).geometry.arrays() if method.reprojection else None
+    warp = timing_twin(method.reprojection, height, seed, shared) if method.reprojection else None
     saved = dict(method.saved, state_dict=None, settings=dict(method.settings, height=height), probe_maps=maps,
-                 geometry=geometry)
-    return CNNMethod(saved, str(method.device), method.fast, bf16=method.dtype == torch.bfloat16)
+                 geometry=warp.geometry.arrays() if warp else None)
+    return CNNMethod(saved, str(method.device), method.fast, bf16=method.dtype == torch.bfloat16, reprojection=warp)
 
 
 @timing_twin.register
-def _(method: OnnxRuntimeMethod, height: int, seed: int = 0) -> OnnxRuntimeMethod:
+def _(method: OnnxRuntimeMethod, height: int, seed: int = 0, shared: dict | None = None) -> OnnxRuntimeMethod:
     """The untrained twin of its torch model, exported (int8: quantised, calibrated at a few of the
     method's `calibration` positions: ranges do not change the time)."""
-    twin = timing_twin(method.base, height, seed)
+    twin = timing_twin(method.base, height, seed, shared)
     folder = tempfile.TemporaryDirectory()
     path = Path(folder.name) / "twin.onnx"
     export_onnx(twin, path)
@@ -121,11 +128,11 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     """Timing rows of every method at its trained map size and, with twins, at `full_height` (except the
     methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method).
     A method may come in several variants (plain and optimised): each has its own rows."""
-    rows = []
+    rows, shared = [], {}
     for method in methods:
         timings = [(method, repeats)]
         if full_height != method.map_height and method.name not in full_size_skip:
-            timings.append((timing_twin(method, full_height), full_repeats))
+            timings.append((timing_twin(method, full_height, shared=shared), full_repeats))
         for timed, count in timings:
             height = timed.map_height
             rows.append({"scene": scene_name, "method": timed.name, "variant": timed.variant,

@@ -118,6 +118,9 @@ def ssim_loss(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 # training.<model>.loss: what is added to the MSE, `loss_weight` times (the reported loss stays the MSE)
 LOSS_TERMS = {"mse": None, "mse+gradient": gradient_loss, "mse+ssim": ssim_loss}
+# training.<model>.lr_schedule: the paper's constant rate, or a cosine decay to zero over `epochs` (the same
+# loss in fewer epochs: docs/methods.md)
+LR_SCHEDULES = ("constant", "cosine")
 
 
 def config_options(training: dict) -> dict:
@@ -168,8 +171,8 @@ def validation_split(samples: int, share: float, seed: int) -> tuple[np.ndarray,
 
 
 def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, width: int, fc_out: int = 384,
-          batch_size: int, epochs: int, lr: float, loss: str = "mse", loss_weight: float = 0.0,
-          validation: float = 0.0, patience: int = 0,
+          batch_size: int, epochs: int, lr: float, lr_schedule: str = "constant", loss: str = "mse",
+          loss_weight: float = 0.0, validation: float = 0.0, patience: int = 0,
           reprojected_path: str | Path | None = None, seed: int = 0, device: str = "auto", threads: int | None = None,
           checkpoint_every: int = 10, max_loss: float = 1e6, mixed_precision: bool = True, scene: str = "",
           height: int | None = None, history_path: str | Path | None = None,
@@ -201,6 +204,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         raise TrainingError(f"unknown model '{model_name}' (one of {MODELS})")
     if loss not in LOSS_TERMS:
         raise TrainingError(f"{scene}/{model_name}: unknown training loss '{loss}' (one of {', '.join(LOSS_TERMS)})")
+    if lr_schedule not in LR_SCHEDULES:
+        raise TrainingError(f"{scene}/{model_name}: unknown lr_schedule '{lr_schedule}' (one of {', '.join(LR_SCHEDULES)})")
     if patience and not validation:
         raise TrainingError(f"{scene}/{model_name}: patience {patience} needs a validation split (validation > 0)")
     out_path = Path(out_path)
@@ -218,6 +223,7 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     height = data.targets.shape[2]
     in_features = reprojected["features"].shape[1] if reprojected is not None else data.coords.shape[1]
     settings = {"model": model_name, "width": width, "fc_out": fc_out, "batch_size": batch_size, "lr": lr,
+                "lr_schedule": lr_schedule,
                 "seed": seed, "height": height, "encoding": data.encoding, "in_features": in_features,
                 "mixed_precision": mixed_precision, "padding": padding, "loss": loss, "loss_weight": loss_weight,
                 "validation": validation, "patience": patience, "architecture": architecture}
@@ -233,6 +239,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         model.load_state_dict(initial[1])
     model = model.to(memory_format=torch.channels_last)
     optimiser = torch.optim.Adam(model.parameters(), lr=lr, fused=True)  # one kernel per step: ~2 ms less a step on CPU
+    # stepped once an epoch; a schedule's length is `epochs`, an early stop only cuts it short
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, epochs) if lr_schedule == "cosine" else None
     batches = Batches(data, model_entry(model_name).inputs, dev,
                       None if reprojected is None else reprojected["features"])
     generator = torch.Generator().manual_seed(seed)
@@ -250,6 +258,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         elif state["settings"] == settings:
             model.load_state_dict(state["model"])
             optimiser.load_state_dict(state["optimiser"])
+            if schedule is not None:
+                schedule.load_state_dict(state["schedule"])
             generator.set_state(state["generator"])
             history, start_epoch, elapsed = state["history"], state["epoch"], state["elapsed_s"]
             best = state["best"]
@@ -304,6 +314,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
             worst = torch.maximum(worst, value)  # NaN stays NaN
             seen += len(index)
         worst, total = worst.item(), total.item()
+        if schedule is not None:
+            schedule.step()
         elapsed += time.perf_counter() - t0
         if not math.isfinite(worst) or worst > max_loss:
             value = worst
@@ -327,9 +339,10 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
         if (epoch + 1) % checkpoint_every == 0 and epoch + 1 < epochs:
             _atomic_save({"settings": settings, "model": model.state_dict(), "optimiser": optimiser.state_dict(),
                           "generator": generator.get_state(), "history": history, "epoch": epoch + 1,
+                          "schedule": None if schedule is None else schedule.state_dict(),
                           "elapsed_s": elapsed, "best": best}, checkpoint_path)
     summary = {"scene": scene, "model": model_name, "width": width, "fc_out": fc_out, "parameters": params,
-               "epochs": epochs, "batch_size": batch_size, "lr": lr, "height": height, "samples": len(batches),
+               "epochs": epochs, "batch_size": batch_size, "lr": lr, "lr_schedule": lr_schedule, "height": height, "samples": len(batches),
                "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
                "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
                "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding,

@@ -20,9 +20,12 @@ class CNNMethod:
     """A trained CNN1, CNN2 or CNN3, loaded from its .pt file with everything needed to predict (CNN3's
     file keeps the probes' geometry, and its inputs are the reprojection's features)."""
 
-    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False, bf16: bool | None = None):
+    def __init__(self, saved: dict, device: str = "cpu", fast: bool = False, bf16: bool | None = None,
+                 reprojection: Reprojection | None = None):
         """`saved`: the contents of a model file. `fast`: the inference-optimised network (batch norm
-        folded, channels_last, bf16 where its maps agree with fp32, or as `bf16` forces; see inference.py)."""
+        folded, channels_last, bf16 where its maps agree with fp32, or as `bf16` forces; see inference.py).
+        `reprojection`: a depth-aware model's warp, built already from the geometry `saved` holds (timing
+        twins share one: its probe meshes take seconds to build at 512 x 256)."""
         self.saved, self.fast = saved, fast
         settings = saved["settings"]
         self.name = settings["model"]
@@ -40,10 +43,10 @@ class CNNMethod:
         self.normalisation = Normalisation.from_dict(saved["normalisation"])
         self.triangulation = Triangulation.from_dict(saved["triangulation"])
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
-        self.reprojection = (Reprojection(ProbeGeometry(**saved["geometry"]), self.triangulation)
+        self.reprojection = (reprojection or Reprojection(ProbeGeometry(**saved["geometry"]), self.triangulation)
                              if self.inputs.depth_aware else None)
-        if fast:
-            check = (self.prepare(self.check_positions()), self.to_images)
+        if fast:  # the check's inputs are made only where bf16 is to be checked (a depth-aware one warps ~50 maps)
+            check = None if bf16 is not None else (self.prepare(self.check_positions()), self.to_images)
             self.model, self.dtype = optimise_for_inference(self.model, check, bf16)
 
     @property

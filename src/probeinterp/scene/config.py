@@ -85,6 +85,10 @@ def validate_config(config: dict, source: str = "config") -> dict:
         if height % variant["height"]:
             raise ConfigError(f"{source}: speed.variants.{k}.height: {variant['height']} does not divide "
                               f"render.height {height}")
+    for name in config["grid_subsample_by_scene"]:
+        if not (Path(config["scenes_dir"]) / f"{name}.yaml").is_file():
+            raise ConfigError(f"{source}: grid_subsample_by_scene: '{name}' names no scene file in "
+                              f"{config['scenes_dir']}/")
     pruning_epochs = config["compression"]["pruning"]["epochs"]
     for model in MODELS:  # every model keeps a snapshot that many epochs before its end
         if config["training"][model]["epochs"] <= pruning_epochs:
@@ -110,6 +114,9 @@ def _check_study(config: dict, source: str) -> None:
     for scene in study["scenes"]:
         if scene not in config["scenes"]:
             raise ConfigError(f"{source}: study.scenes: '{scene}' is not in scenes (the study trains on its captures)")
+        if scene in config["grid_subsample_by_scene"]:  # a study capture's grid is one for all its scenes
+            raise ConfigError(f"{source}: study.scenes: '{scene}' has a grid_subsample_by_scene entry; the study's "
+                              f"grid settings are relative to grid_subsample")
     for name, setting in study["settings"].items():
         for scene in setting.get("scenes", []):
             if scene not in study["scenes"]:
@@ -171,6 +178,7 @@ def study_capture_config(config: dict, capture: str) -> dict:
     changed = copy.deepcopy(config)
     changed["render"] |= {"height": int(height), "width": 2 * int(height)}
     changed["grid_subsample"] = int(subsample)
+    changed["grid_subsample_by_scene"] = {}  # the capture's name is its grid, in every scene
     return changed
 
 
@@ -389,17 +397,28 @@ class Scene:
             self.heldout  # noqa: B018 -- sampled now, so a config that cannot meet its distance fails at load
 
 
-def scene_config(config: dict, capture_sets=()) -> dict:
+def grid_subsample(config: dict, scene: str) -> int:
+    """The grid subsampling of one scene: its entry in grid_subsample_by_scene, else grid_subsample."""
+    return config.get("grid_subsample_by_scene", {}).get(scene, config.get("grid_subsample"))
+
+
+def scene_config(config: dict, capture_sets=(), scene: str | None = None) -> dict:
     """What load_scene reads of a validated config, for a job that uses the positions of `capture_sets`
     (of CAPTURE_SETS): the scene files' folder, grid_subsample for the training grid or the held-out set (kept
     away from the grid), heldout.* for the held-out set. Probes and points A-D come from the scene file
-    alone. A workflow job's params hold this, so that a config edit re-runs only the jobs it affects."""
+    alone. A workflow job's params hold this, so that a config edit re-runs only the jobs it affects: a job of
+    one `scene` gets that scene's grid_subsample alone, a job of several scenes the per-scene ones too."""
     unknown = set(capture_sets) - set(CAPTURE_SETS)
     if unknown:
         raise ValueError(f"scene_config: unknown capture sets {sorted(unknown)} (known: {', '.join(CAPTURE_SETS)})")
     part = {"scenes_dir": config["scenes_dir"]}
     if {"grid", "heldout"} & set(capture_sets):
-        part["grid_subsample"] = config["grid_subsample"]
+        if scene is not None:
+            part["grid_subsample"] = grid_subsample(config, scene)
+        else:
+            part["grid_subsample"] = config["grid_subsample"]
+            if config.get("grid_subsample_by_scene"):
+                part["grid_subsample_by_scene"] = config["grid_subsample_by_scene"]
     if "heldout" in capture_sets:
         part["heldout"] = config["heldout"]
     return part
@@ -420,7 +439,7 @@ def load_scene(name: str, config: dict) -> Scene:
             raise ConfigError(f"{path}: geometry.mitsuba_xml: no such file {xml_path}")
         spec["geometry"]["mitsuba_xml"] = str(xml_path)
     heldout = config.get("heldout", {})
-    scene = Scene(name=name, path=path, spec=spec, grid_subsample=config.get("grid_subsample"),
+    scene = Scene(name=name, path=path, spec=spec, grid_subsample=grid_subsample(config, name),
                   heldout_count=heldout.get("count"), heldout_seed=heldout.get("seed"))
     scene.check()
     return scene

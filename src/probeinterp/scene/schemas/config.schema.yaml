@@ -14,6 +14,7 @@ definitions:
       loss_weight: {type: number, minimum: 0, default: 0, description: weight of the loss's second term}
       validation: {type: number, minimum: 0, maximum: 0.5, default: 0, description: "share of the training grid held out to validate on; the model file keeps the best epoch's weights"}
       patience: {type: integer, minimum: 0, default: 0, description: "stop after this many epochs without a better validation loss (0: train every epoch)"}
+      lr_schedule: {enum: [constant, cosine], default: constant, description: "the paper's constant learning rate, or a cosine decay from lr to zero over the epochs"}
   network:
     description: the settings CNN1 and CNN2 share
     $ref: "#/definitions/objective"
@@ -51,6 +52,11 @@ properties:
     minimum: 1
     default: 1
     description: keep every k-th training-grid line of each scene (1 = the scene's full grid)
+  grid_subsample_by_scene:
+    type: object
+    default: {}
+    additionalProperties: {type: integer, minimum: 1}
+    description: a scene's own grid_subsample, by scene name (overrides grid_subsample for that scene)
   render:
     type: object
     additionalProperties: false
@@ -121,6 +127,7 @@ properties:
             epochs_factor: {type: number, exclusiveMinimum: 0}
             width_factor: {type: number, exclusiveMinimum: 0}
             lr: {type: number, exclusiveMinimum: 0}
+            lr_schedule: {enum: [constant, cosine]}
             fc_out: {type: integer, minimum: 8}
             stages: {type: integer, minimum: 1, maximum: 5}
             loss: {enum: [mse, mse+gradient, mse+ssim]}
