@@ -40,3 +40,20 @@ def test_tables_import_without_torch():
             "assert 'torch' not in sys.modules, 'evaluation.tables imported torch'")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
+
+
+def test_the_tradeoff_table_takes_any_number_of_variant_tables_none_included():
+    """The default config has no speed variants and no compressed ones: the methods' own rows, Pareto marked."""
+    from probeinterp.evaluation.tables import tradeoff_table
+    timing = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1", "cnn1"], "variant": ["fp32", "fp32", "optimised (bfloat16)"],
+                           "total_ms": [1.0, 5.0, 3.0], "predict_ms": [0.5, 4.0, 2.0], "weights": "trained"})
+    heldout = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1"] * 3, "metric": sum([[m, m] for m in ("mse", "flip", "lpips")], []),
+                            "mean": [100.0, 50.0, 0.3, 0.2, 0.4, 0.5]})
+    plain = tradeoff_table(timing, heldout)
+    assert plain.set_index("method")["optimised_total_ms"].dropna().to_dict() == {"cnn1": 3.0}
+    assert plain.set_index("method")["pareto"].to_dict() == {"idw": True, "cnn1": True}
+    slower = pd.DataFrame({"scene": ["s"], "method": ["cnn1 int8"], "total_ms": [9.0], "predict_ms": [8.0],
+                           "heldout_mse": [60.0], "heldout_flip": [0.2], "heldout_lpips": [0.5], "extra": [1]})
+    both = tradeoff_table(timing, heldout, [slower, slower.iloc[:0]])
+    assert len(both) == 3 and set(both["method"]) == {"idw", "cnn1", "cnn1 int8"}
+    assert both.set_index("method")["pareto"].to_dict() == {"idw": True, "cnn1": True, "cnn1 int8": False}

@@ -8,7 +8,6 @@ with logged(snakemake.log[0]):
     variants = [pd.read_csv(path) for path in snakemake.input.variants]
     if snakemake.input.compression:  # a config without compressed variants has no compression table
         variants.append(compressed_variants(pd.read_csv(snakemake.input.compression[0])))
-    frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout),
-                           pd.concat(variants, ignore_index=True))
+    frame = tradeoff_table(pd.read_csv(snakemake.input.timing), pd.read_csv(snakemake.input.heldout), variants)
     write_layout_table(frame, "tradeoff", snakemake.output.table)
     plot_tradeoff(frame, snakemake.output.figure)

@@ -106,11 +106,11 @@ def compressed_variants(compression: pd.DataFrame) -> pd.DataFrame:
     return rows.assign(method=rows["model"] + " " + rows["variant"])
 
 
-def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.DataFrame | None = None) -> pd.DataFrame:
+def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: list[pd.DataFrame] = ()) -> pd.DataFrame:
     """Per scene and method: time per prediction, in total (input preparation, prediction and conversion to
     LDR) and for the prediction alone (fp32 and optimised, at the trained map size), against
-    held-out accuracy, plus any CNN variants (other widths and map sizes), with the Pareto front on
-    (fp32 time, MSE) marked per scene."""
+    held-out accuracy, plus the rows of any `variants` tables (CNNs of other widths and map sizes, compressed
+    ones; a config may have none), with the Pareto front on (fp32 time, MSE) marked per scene."""
     trained = timing[~timing["weights"].str.contains(TIMING_ONLY)]
     optimised = trained["variant"].str.startswith("optimised")
     times = {f"{prefix}{column}": trained[chosen].groupby(["scene", "method"])[column].min()
@@ -119,9 +119,8 @@ def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: pd.Dat
     accuracy = heldout.pivot_table(index=["scene", "method"], columns="metric", values="mean")
     frame = pd.DataFrame(times).join(accuracy[list(ACCURACY_METRICS)])
     frame = frame.reset_index().rename(columns={metric: f"heldout_{metric}" for metric in ACCURACY_METRICS})
-    if variants is not None and len(variants):
-        columns = ["scene", "method", "total_ms", "predict_ms", *(f"heldout_{m}" for m in ACCURACY_METRICS)]
-        frame = pd.concat([frame, variants[columns]], ignore_index=True)
+    columns = ["scene", "method", "total_ms", "predict_ms", *(f"heldout_{m}" for m in ACCURACY_METRICS)]
+    frame = pd.concat([frame, *(table[columns] for table in variants if len(table))], ignore_index=True)
     frame["pareto"] = False
     for _, group in frame.groupby("scene"):
         frame.loc[group.index, "pareto"] = pareto_front(group, "total_ms", "heldout_mse")

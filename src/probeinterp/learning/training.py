@@ -118,8 +118,8 @@ def ssim_loss(prediction: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 # training.<model>.loss: what is added to the MSE, `loss_weight` times (the reported loss stays the MSE)
 LOSS_TERMS = {"mse": None, "mse+gradient": gradient_loss, "mse+ssim": ssim_loss}
-# training.<model>.lr_schedule: the paper's constant rate, or a cosine decay to zero over `epochs` (the same
-# loss in fewer epochs: docs/methods.md)
+# training.<model>.lr_schedule: the paper's constant rate, or a cosine decay to zero over `epochs` (what it
+# changes against the constant rate in fewer epochs: docs/methods.md)
 LR_SCHEDULES = ("constant", "cosine")
 
 
@@ -342,7 +342,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
                           "schedule": None if schedule is None else schedule.state_dict(),
                           "elapsed_s": elapsed, "best": best}, checkpoint_path)
     summary = {"scene": scene, "model": model_name, "width": width, "fc_out": fc_out, "parameters": params,
-               "epochs": epochs, "batch_size": batch_size, "lr": lr, "lr_schedule": lr_schedule, "height": height, "samples": len(batches),
+               "epochs": epochs, "batch_size": batch_size, "lr": lr, "lr_schedule": lr_schedule, "height": height,
+               "samples": len(batches),
                "last_loss": history[-1]["loss"] if history else float("nan"), "wall_s": elapsed,
                "samples_per_s": len(batches) * len(history) / elapsed if elapsed else float("nan"),
                "device": str(dev), "threads": torch.get_num_threads(), "encoding": data.encoding,
