@@ -256,6 +256,15 @@ def test_a_config_edit_recaptures_only_the_sets_it_affects(mini_results, workdir
     assert capture_jobs(dry_run_plan(workdir, "edit.yaml")) == {f"{s}/{c}" for s in PROBES for c in affected}
 
 
+@pytest.mark.smoke
+def test_a_scene_of_its_own_grid_subsample_recaptures_that_scene_alone(mini_results, workdir):
+    """grid_subsample_by_scene (the default config thins city's grid) re-renders one scene's grid and held-out
+    set, which keeps its distance from the grid, and nothing of the other scenes."""
+    (workdir / "edit.yaml").write_text("grid_subsample_by_scene: {corridor: 2}\n")  # not a study scene
+    assert capture_jobs(dry_run_plan(workdir, "edit.yaml")) == {
+        f"corridor/{c}" for c in ("grid-00", "grid-01", "heldout", "heldout-repeat")}
+
+
 # ---- the mini run's viewer in a real browser ----
 
 
