@@ -45,9 +45,11 @@ def test_tables_import_without_torch():
 def test_the_tradeoff_table_takes_any_number_of_variant_tables_none_included():
     """The default config has no speed variants and no compressed ones: the methods' own rows, Pareto marked."""
     from probeinterp.evaluation.tables import tradeoff_table
-    timing = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1", "cnn1"], "variant": ["fp32", "fp32", "optimised (bfloat16)"],
-                           "total_ms": [1.0, 5.0, 3.0], "predict_ms": [0.5, 4.0, 2.0], "weights": "trained"})
-    heldout = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1"] * 3, "metric": sum([[m, m] for m in ("mse", "flip", "lpips")], []),
+    timing = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1", "cnn1"],
+                           "variant": ["fp32", "fp32", "optimised (bfloat16)"], "total_ms": [1.0, 5.0, 3.0],
+                           "predict_ms": [0.5, 4.0, 2.0], "weights": "trained"})
+    heldout = pd.DataFrame({"scene": "s", "method": ["idw", "cnn1"] * 3,
+                            "metric": ["mse", "mse", "flip", "flip", "lpips", "lpips"],
                             "mean": [100.0, 50.0, 0.3, 0.2, 0.4, 0.5]})
     plain = tradeoff_table(timing, heldout)
     assert plain.set_index("method")["optimised_total_ms"].dropna().to_dict() == {"cnn1": 3.0}

@@ -245,7 +245,7 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     twins = [timing_twin(m, 64, shared=shared) for m in (method, CNNMethod.load(tmp_path / "cnn3.pt", fast=True))]
     assert len(shared) == 1 and twins[0].reprojection is twins[1].reprojection
     assert timing_twin(method.reprojection, 64, shared=shared) is twins[0].reprojection
-    np.testing.assert_array_equal(twins[1].run(twins[1].prepare([3.0, 1.0, 4.0])).shape, (1, 3, 64, 128))
+    assert twins[1].run(twins[1].prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
     with np.load(tmp_path / "warps.npz") as packed:
         np.savez(tmp_path / "short.npz", **{k: packed[k][:-1] if k in ("features", "names") else packed[k]
                                             for k in packed.files})

@@ -17,8 +17,8 @@ from .metrics import TABLE_METRICS, Lpips
 POINT_SETS = ("points", "heldout")  # A-D (A and B in the training grid), and the random held-out points
 COUNTED = ("mse", "lpips")  # "better than IDW at k points" is counted for these
 BASELINES = (IDW, NOISE_FLOOR)
-TRAINING_COLUMNS = ["loss", "loss_weight", "lr_schedule", "width", "height", "samples", "parameters", "epochs", "epochs_trained",
-                    "best_epoch", "wall_s", "last_loss", "best_val_loss"]
+TRAINING_COLUMNS = ["loss", "loss_weight", "lr_schedule", "width", "height", "samples", "parameters", "epochs",
+                    "epochs_trained", "best_epoch", "wall_s", "last_loss", "best_val_loss"]
 
 
 def score_study_model(scene: Scene, method, points_dir: str | Path, heldout_dir: str | Path) -> pd.DataFrame:

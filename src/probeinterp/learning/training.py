@@ -205,7 +205,8 @@ def train(model_name: str, dataset_path: str | Path, out_path: str | Path, *, wi
     if loss not in LOSS_TERMS:
         raise TrainingError(f"{scene}/{model_name}: unknown training loss '{loss}' (one of {', '.join(LOSS_TERMS)})")
     if lr_schedule not in LR_SCHEDULES:
-        raise TrainingError(f"{scene}/{model_name}: unknown lr_schedule '{lr_schedule}' (one of {', '.join(LR_SCHEDULES)})")
+        raise TrainingError(f"{scene}/{model_name}: unknown lr_schedule '{lr_schedule}' "
+                            f"(one of {', '.join(LR_SCHEDULES)})")
     if patience and not validation:
         raise TrainingError(f"{scene}/{model_name}: patience {patience} needs a validation split (validation > 0)")
     out_path = Path(out_path)
