@@ -5,7 +5,8 @@ import torch
 
 from probeinterp.core.encoding import decode, encode
 from probeinterp.core.panorama import to_ldr
-from probeinterp.evaluation.timing import timing_twin
+from probeinterp.core.names import TIMING_ONLY
+from probeinterp.evaluation.timing import display_twin, timing_twin
 from probeinterp.learning.dataset import TrainingSet
 from probeinterp.learning.training import TrainingError, train
 from probeinterp.methods.networks import parameter_count
@@ -224,7 +225,7 @@ def _add_probe_geometry(probes_dir):
 def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, tmp_path):
     from probeinterp.learning.dataset import pack_reprojected
     from probeinterp.learning.training import TrainingError
-    from probeinterp.methods.cnn import CNNMethod
+    from probeinterp.methods.cnn import CNNMethod, CorrectionOverWarp
     from probeinterp.methods.reproject import feature_channels
     from probeinterp.scene.triangulation import Triangulation
     _add_probe_geometry(tmp_path / "probes")
@@ -246,6 +247,16 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     assert len(shared) == 1 and twins[0].reprojection is twins[1].reprojection
     assert timing_twin(method.reprojection, 64, shared=shared) is twins[0].reprojection
     assert twins[1].run(twins[1].prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
+    # at the display size, the trained network's correction over the warp's twin; over its own warp, the network
+    same_size = CorrectionOverWarp(method, method.reprojection)
+    torch.testing.assert_close(same_size.run(same_size.prepare([3.0, 1.0, 4.0])),
+                               method.run(method.prepare([3.0, 1.0, 4.0])), atol=1e-6, rtol=0)
+    fast = CNNMethod.load(tmp_path / "cnn3.pt", fast=True)
+    display = display_twin(fast, 64, shared)
+    assert display.network is fast and display.display is twins[1].reprojection  # the warp the twins share
+    output = display.run(display.prepare([3.0, 1.0, 4.0]))
+    assert output.shape == (1, 3, 64, 128) and display.map_height == 64 and TIMING_ONLY in display.inputs_label
+    assert display.variant.startswith("optimised") and "correction at 64x32" in display.variant
     with np.load(tmp_path / "warps.npz") as packed:
         np.savez(tmp_path / "short.npz", **{k: packed[k][:-1] if k in ("features", "names") else packed[k]
                                             for k in packed.files})

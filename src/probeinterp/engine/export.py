@@ -56,6 +56,10 @@ def metadata(method: CNNMethod) -> dict[str, str]:
     }
     if method.inputs.depth_aware:
         props["probeinterp.depth_convention"] = DEPTH_CONVENTION
+        props["probeinterp.display_size"] = (
+            f"at a map size other than {w}x{h}: run the network at {w}x{h} and add its correction (map - "
+            f"features[:, :3]), resampled bilinearly (half-pixel centres), to the reprojected map at that size "
+            f"in the same encoding")
     return props
 
 

@@ -14,7 +14,7 @@ from ..core.device import device_name
 from ..core.names import TIMING_ONLY
 from ..engine.export import export_onnx
 from ..engine.quantize import quantize_int8
-from ..methods.cnn import CNNMethod
+from ..methods.cnn import CNNMethod, CorrectionOverWarp
 from ..methods.onnx import OnnxRuntimeMethod
 from ..methods.probes import ProbeBlend
 from ..methods.reproject import ProbeGeometry, Reprojection
@@ -122,17 +122,26 @@ def _(method: OnnxRuntimeMethod, height: int, seed: int = 0, shared: dict | None
     return onnx_twin
 
 
+def display_twin(method, height: int, shared: dict | None = None):
+    """What the timing tables show at another map size: the method's timing twin, but for a depth-aware CNN its
+    trained network at its own size over its warp's twin at that size (CorrectionOverWarp): the warp is the
+    part whose detail follows the display size, and the network's correction the part learnt at its own."""
+    if isinstance(method, CNNMethod) and method.reprojection is not None:
+        return CorrectionOverWarp(method, timing_twin(method.reprojection, height, shared=shared))
+    return timing_twin(method, height, shared=shared)
+
+
 def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure: float, repeats: int,
                 full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = (),
                 max_seconds: float | None = None) -> list[dict]:
-    """Timing rows of every method at its trained map size and, with twins, at `full_height` (except the
+    """Timing rows of every method at its trained map size and, with display twins, at `full_height` (except the
     methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method).
     A method may come in several variants (plain and optimised): each has its own rows."""
     rows, shared = [], {}
     for method in methods:
         timings = [(method, repeats)]
         if full_height != method.map_height and method.name not in full_size_skip:
-            timings.append((timing_twin(method, full_height, shared=shared), full_repeats))
+            timings.append((display_twin(method, full_height, shared), full_repeats))
         for timed, count in timings:
             height = timed.map_height
             rows.append({"scene": scene_name, "method": timed.name, "variant": timed.variant,

@@ -187,13 +187,17 @@ class CNN3(nn.Module):
         nn.init.zeros_(self.head.bias)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return features[:, :3] + self.correction(features)
+
+    def correction(self, features: torch.Tensor) -> torch.Tensor:
+        """What the network adds to the reprojected map (batch, 3, h, w)."""
         skips, x = [], features
         for k, block in enumerate(self.down):
             x = block(x if k == 0 else self.pool(x))
             skips.append(x)
         for block, skip in zip(reversed(self.up), reversed(skips[:-1])):
             x = block(torch.cat([self.upsample(x), skip], dim=1))
-        return features[:, :3] + self.head(x)
+        return self.head(x)
 
 
 def parameter_count(model: nn.Module) -> int:
