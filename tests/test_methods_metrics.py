@@ -175,6 +175,8 @@ def test_timing_rows_label_full_size_twins(blends):
                        full_repeats=2)
     assert [(r["map_size"], r["weights"], r["repeats"]) for r in rows] == [
         ("16x8", "captured probes", 3), ("64x32", "synthetic probes (timing only)", 2)]
+    # IDW timed again beside every row at its size: here IDW against itself, the ratio's noise
+    assert all(r["idw_total_ms"] > 0 and r["total_vs_idw"] == r["total_ms"] / r["idw_total_ms"] for r in rows)
 
 
 def test_inference_benchmark_times_all_three_backends(dataset, tmp_path):

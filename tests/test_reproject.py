@@ -4,7 +4,7 @@ import pytest
 import torch
 from conftest import base_scene_spec
 
-from probeinterp.capture.render import PanoramaRenderer, capture
+from probeinterp.capture.render import PanoramaRenderer, capture, scene_geometry
 from probeinterp.core.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
 from probeinterp.evaluation.timing import timing_twin
 from probeinterp.methods.registry import build_model
@@ -177,6 +177,15 @@ def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes
     assert method.to_image(method.run(prepared), 0.0).dtype == np.uint8
     bigger = timing_twin(method, 2 * H)
     assert bigger.map_height == 2 * H and bigger.run(bigger.prepare(query)).shape == (2 * H, 4 * H, 3)
+    # with the scene's own geometry at that size, the walls stay whole: pixel-repeated blocks of the captured
+    # depth break planes into steps, whose borders keep splats a capture at that size would not have
+    cast_twin = timing_twin(method, 2 * H, probe_geometry=lambda positions, height: tuple(
+        np.stack(part) for part in zip(*(cast(p, [ROOM], height)[1:] for p in positions))))
+    np.testing.assert_array_equal(cast_twin.geometry.depths[0], cast(PROBES[0], [ROOM], 2 * H)[1].ravel())
+    assert "cast in the scene" in cast_twin.inputs_label and "upsampled" in bigger.inputs_label
+    for k in range(3):
+        assert cast_twin.geometry.view(k).splat_count < 0.7 * bigger.geometry.view(k).splat_count
+        assert len(cast_twin.geometry.triangles(k)) > len(bigger.geometry.triangles(k))
     unit = features(method.warp(prepared), 0.0, "ldr")
     assert unit.shape == (feature_channels(3), H, 2 * H) and unit.min() >= 0 and unit.max() <= 1
 
@@ -217,6 +226,10 @@ def test_captured_probes_store_the_depth_of_hits_and_inf_for_misses(make_scene, 
     renderer = PanoramaRenderer(scene, H, 1, 1)
     direct_depth, _ = renderer.geometry(position)
     np.testing.assert_array_equal(depth, direct_depth)
+    # the timing twins' source of probe geometry at any size is the same cast
+    depths, cast_normals = scene_geometry(scene, 1)(np.stack([position, position]), H)
+    assert depths.shape == (2, H, 2 * H) and cast_normals.shape == (2, H, 2 * H, 3)
+    np.testing.assert_array_equal(depths[1], direct_depth)
     assert np.isinf(depth[0]).all()  # the top row looks at the sky
     ahead = depth[H // 2 - 1, 3 * H // 2]  # just above the horizon, looking along -x
     assert position[0] == 0 and ahead == pytest.approx(4.0, rel=0.05)

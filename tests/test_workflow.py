@@ -178,6 +178,11 @@ def test_timing_and_tradeoff_tables(mini_results):
     assert set(timing["map_size"]) == {"64x32", "128x64"}  # the trained size and the full-size twins
     full = timing[timing["map_size"] == "128x64"]
     assert {"reproject", "cnn3"} <= set(full["method"])  # speed.full_size_depth_methods: true by default
+    # at the full size the depth-aware twins cast the scene's geometry; cnn3 corrects the warp at its own size
+    depth_aware = full[full["method"].isin(["reproject", "cnn3"])]
+    assert depth_aware["weights"].str.contains("cast in the scene").all()
+    assert full[full["method"] == "cnn3"]["variant"].str.contains("correction at 64x32").all()
+    assert (timing["total_vs_idw"] > 0).all() and timing["idw_total_ms"].notna().all()
     tradeoff = pd.read_csv(mini_results / "tables" / "tradeoff.csv")
     # every method of every scene, the one variant and 4 compressed variants of CNN1 and CNN2
     assert len(tradeoff) == N * len(METHODS) + 1 + N * 2 * 4

@@ -3,7 +3,7 @@ import pandas as pd
 import torch
 from PIL import Image
 
-from probeinterp.capture.render import PanoramaRenderer
+from probeinterp.capture.render import PanoramaRenderer, scene_geometry
 from probeinterp.core.device import select_device
 from probeinterp.core.logs import logged
 from probeinterp.core.names import CNN_METHODS, DEPTH_AWARE
@@ -30,7 +30,8 @@ with logged(snakemake.log[0]):
 
     full_size_skip = () if speed["full_size_depth_methods"] else DEPTH_AWARE
     timing = timing_rows(scene.name, [*plain.values(), *fast.values()], path, scene.exposure, speed["repeats"],
-                         speed["full_size_height"], speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"))
+                         speed["full_size_height"], speed["full_size_repeats"], full_size_skip, speed.get("max_timing_s"),
+                         scene_geometry(scene, render["max_depth"], snakemake.threads))
     write_layout_table(pd.DataFrame(timing), "timing", snakemake.output.timing, per_scene=True)
 
     renderer = PanoramaRenderer(scene, render["height"], render["spp"], render["max_depth"], snakemake.threads)

@@ -100,6 +100,20 @@ class PanoramaRenderer:
         return depth.reshape(self.height, self.width), normals.reshape(self.height, self.width, 3)
 
 
+def scene_geometry(scene: Scene, max_depth: int, threads: int | None = None):
+    """positions (n, 3), map height -> (depths (n, h, w), normals (n, h, w, 3)) of `scene`, one ray a pixel
+    centre (PanoramaRenderer.geometry): what a capture at that size stores beside its radiance, in a fraction
+    of a second a probe, with no path tracing (the depth-aware methods' timing twins at the engine's size)."""
+    renderers: dict[int, PanoramaRenderer] = {}
+
+    def at(positions: np.ndarray, height: int) -> tuple[np.ndarray, np.ndarray]:
+        if height not in renderers:
+            renderers[height] = PanoramaRenderer(scene, height, 1, max_depth, threads)
+        depths, normals = zip(*(renderers[height].geometry(p) for p in np.asarray(positions)))
+        return np.stack(depths), np.stack(normals)
+    return at
+
+
 def shard(names: list[str], index: int, count: int) -> list[str]:
     """The names of shard `index` of `count` (round-robin, so shards get equal work)."""
     if not 0 <= index < count:

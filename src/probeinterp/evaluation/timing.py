@@ -6,12 +6,13 @@ import tempfile
 import time
 from functools import singledispatch
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
 
 from ..core.device import device_name
-from ..core.names import TIMING_ONLY
+from ..core.names import IDW, TIMING_ONLY
 from ..engine.export import export_onnx
 from ..engine.quantize import quantize_int8
 from ..methods.cnn import CNNMethod, CorrectionOverWarp
@@ -55,16 +56,24 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
     return {"total_ms": 1e3 * total / count, "predict_ms": 1e3 * predict / count, "repeats": count}
 
 
+# A depth-aware twin's probe geometry at another size: positions (n, 3), map height -> depths (n, h, w) and
+# normals (n, h, w, 3), as a capture at that size stores them (capture.render.scene_geometry)
+ProbeGeometrySource = Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray]]
+
+
 @singledispatch
-def timing_twin(method, height: int, seed: int = 0, shared: dict | None = None):
+def timing_twin(method, height: int, seed: int = 0, shared: dict | None = None,
+                probe_geometry: ProbeGeometrySource | None = None):
     """The same method at another map size, for timing only: time does not depend on weight or pixel
     values, so twins have random ones (their `inputs_label` says so) and are never scored. `shared` keeps
-    the twins' warps by scene geometry, so that reproject's and cnn3's twins build their probe meshes once."""
+    the twins' warps by scene geometry, so that reproject's and cnn3's twins build their probe meshes once;
+    `probe_geometry` gives their probes the scene's own depth at that size (else the captured depth upsampled)."""
     raise TypeError(f"{type(method).__name__} has no timing twin at another map size")
 
 
 @timing_twin.register
-def _(method: ProbeBlend, height: int, seed: int = 0, shared: dict | None = None) -> ProbeBlend:
+def _(method: ProbeBlend, height: int, seed: int = 0, shared: dict | None = None,
+      probe_geometry: ProbeGeometrySource | None = None) -> ProbeBlend:
     """The same blend over random probe maps."""
     rng = np.random.default_rng(seed)
     maps = rng.uniform(0, 2, (len(method.probe_maps), height, 2 * height, 3)).astype(np.float32)
@@ -72,44 +81,53 @@ def _(method: ProbeBlend, height: int, seed: int = 0, shared: dict | None = None
 
 
 @timing_twin.register
-def _(method: Reprojection, height: int, seed: int = 0, shared: dict | None = None) -> Reprojection:
-    """The same scene's probes, each probe's geometry upsampled (nearest pixel: depth, normals and sky as
-    captured, in larger blocks), with random radiance. The warp's cost follows the geometry (triangles kept,
-    pixels they cover), not the radiance."""
+def _(method: Reprojection, height: int, seed: int = 0, shared: dict | None = None,
+      probe_geometry: ProbeGeometrySource | None = None) -> Reprojection:
+    """The same scene's probes at that size with random radiance: the warp's cost follows the geometry
+    (triangles kept, splats, pixels they cover), not the radiance. Their depth and normals are the scene's
+    own at that size (`probe_geometry`, one ray a pixel: what a capture at that size stores), or without a
+    scene the captured ones upsampled to the nearest pixel, whose blocks break surfaces a real capture keeps
+    whole (room at 512 x 256: 1.6 x the splats and 8 % more time)."""
     g = method.geometry
     key = (g.depths.tobytes(), g.positions.tobytes(), height, seed)  # a CNN3 file's geometry is the probes'
     if shared is not None and key in shared:
         return shared[key]
-    factor = height / g.height
-    rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
-    cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
-    depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
-    normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
+    if probe_geometry is not None:
+        depths, normals = probe_geometry(g.positions, height)
+        label = f"probes' depth cast in the scene at {2 * height}x{height}, random radiance ({TIMING_ONLY})"
+    else:
+        factor = height / g.height
+        rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
+        cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
+        depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
+        normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
+        label = f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})"
     maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
-    twin = Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation,
-                        f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})")
+    twin = Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation, label)
     if shared is not None:
         shared[key] = twin
     return twin
 
 
 @timing_twin.register
-def _(method: CNNMethod, height: int, seed: int = 0, shared: dict | None = None) -> CNNMethod:
+def _(method: CNNMethod, height: int, seed: int = 0, shared: dict | None = None,
+      probe_geometry: ProbeGeometrySource | None = None) -> CNNMethod:
     """The same architecture with untrained weights and random probe maps (a depth-aware model: its
     reprojection's twin); an optimised model's twin keeps its bf16 decision."""
     torch.manual_seed(seed)
     maps = torch.randint(0, 256, (len(method.triangulation.ids), 3, height, 2 * height), dtype=torch.uint8)
-    warp = timing_twin(method.reprojection, height, seed, shared) if method.reprojection else None
+    warp = timing_twin(method.reprojection, height, seed, shared, probe_geometry) if method.reprojection else None
     saved = dict(method.saved, state_dict=None, settings=dict(method.settings, height=height), probe_maps=maps,
                  geometry=warp.geometry.arrays() if warp else None)
     return CNNMethod(saved, str(method.device), method.fast, bf16=method.dtype == torch.bfloat16, reprojection=warp)
 
 
 @timing_twin.register
-def _(method: OnnxRuntimeMethod, height: int, seed: int = 0, shared: dict | None = None) -> OnnxRuntimeMethod:
+def _(method: OnnxRuntimeMethod, height: int, seed: int = 0, shared: dict | None = None,
+      probe_geometry: ProbeGeometrySource | None = None) -> OnnxRuntimeMethod:
     """The untrained twin of its torch model, exported (int8: quantised, calibrated at a few of the
     method's `calibration` positions: ranges do not change the time)."""
-    twin = timing_twin(method.base, height, seed, shared)
+    twin = timing_twin(method.base, height, seed, shared, probe_geometry)
     folder = tempfile.TemporaryDirectory()
     path = Path(folder.name) / "twin.onnx"
     export_onnx(twin, path)
@@ -122,31 +140,42 @@ def _(method: OnnxRuntimeMethod, height: int, seed: int = 0, shared: dict | None
     return onnx_twin
 
 
-def display_twin(method, height: int, shared: dict | None = None):
+def display_twin(method, height: int, shared: dict | None = None, probe_geometry: ProbeGeometrySource | None = None):
     """What the timing tables show at another map size: the method's timing twin, but for a depth-aware CNN its
     trained network at its own size over its warp's twin at that size (CorrectionOverWarp): the warp is the
     part whose detail follows the display size, and the network's correction the part learnt at its own."""
     if isinstance(method, CNNMethod) and method.reprojection is not None:
-        return CorrectionOverWarp(method, timing_twin(method.reprojection, height, shared=shared))
-    return timing_twin(method, height, shared=shared)
+        return CorrectionOverWarp(method, timing_twin(method.reprojection, height, 0, shared, probe_geometry))
+    return timing_twin(method, height, 0, shared, probe_geometry)
 
 
 def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure: float, repeats: int,
                 full_height: int, full_repeats: int, full_size_skip: tuple[str, ...] = (),
-                max_seconds: float | None = None) -> list[dict]:
+                max_seconds: float | None = None, probe_geometry: ProbeGeometrySource | None = None) -> list[dict]:
     """Timing rows of every method at its trained map size and, with display twins, at `full_height` (except the
     methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method).
-    A method may come in several variants (plain and optimised): each has its own rows."""
+    A method may come in several variants (plain and optimised): each has its own rows.
+
+    Where the methods include the IDW blend, it is timed again right after each row, at the same size and
+    positions, and the row keeps that time and its ratio to it (`idw_total_ms`, `total_vs_idw`): a ratio of
+    two timings a second apart, not of two minutes apart on a machine whose speed drifts."""
     rows, shared = [], {}
+    idw = next((m for m in methods if m.name == IDW), None)
+    baselines = {} if idw is None else {idw.map_height: idw}
     for method in methods:
         timings = [(method, repeats)]
         if full_height != method.map_height and method.name not in full_size_skip:
-            timings.append((display_twin(method, full_height, shared), full_repeats))
+            timings.append((display_twin(method, full_height, shared, probe_geometry), full_repeats))
         for timed, count in timings:
             height = timed.map_height
-            rows.append({"scene": scene_name, "method": timed.name, "variant": timed.variant,
-                         "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
-                         "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
-                         "threads": torch.get_num_threads(),
-                         "weights": timed.inputs_label})
+            row = {"scene": scene_name, "method": timed.name, "variant": timed.variant,
+                   "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
+                   "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
+                   "threads": torch.get_num_threads(), "weights": timed.inputs_label}
+            if idw is not None:
+                if height not in baselines:
+                    baselines[height] = display_twin(idw, height, shared)
+                baseline = time_method(baselines[height], positions, count, exposure, max_seconds)["total_ms"]
+                row |= {"idw_total_ms": baseline, "total_vs_idw": row["total_ms"] / baseline}
+            rows.append(row)
     return rows
