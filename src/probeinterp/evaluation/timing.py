@@ -157,7 +157,7 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     A method may come in several variants (plain and optimised): each has its own rows.
 
     Where the methods include the IDW blend, it is timed again right after each row, at the same size and
-    positions, and the row keeps that time and its ratio to it (`idw_total_ms`, `total_vs_idw`): a ratio of
+    positions over `repeats` predictions, and the row keeps that time and its ratio to it (`idw_total_ms`, `total_vs_idw`): a ratio of
     two timings a second apart, not of two minutes apart on a machine whose speed drifts."""
     rows, shared = [], {}
     idw = next((m for m in methods if m.name == IDW), None)
@@ -175,7 +175,8 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
             if idw is not None:
                 if height not in baselines:
                     baselines[height] = display_twin(idw, height, shared)
-                baseline = time_method(baselines[height], positions, count, exposure, max_seconds)["total_ms"]
+                # over `repeats` (not the full size's fewer): IDW is cheap, and a short timing is a noisy base
+                baseline = time_method(baselines[height], positions, repeats, exposure, max_seconds)["total_ms"]
                 row |= {"idw_total_ms": baseline, "total_vs_idw": row["total_ms"] / baseline}
             rows.append(row)
     return rows
