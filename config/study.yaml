@@ -22,4 +22,6 @@ study:
     ssim_loss: {loss: mse+ssim, loss_weight: 0.2}
     map_x2: {map_height: 128}     # 256 x 128 maps: a base grid of 8 x 4 (the paper's 512 x 256 gives 16 x 8)
     grid_full: {grid_subsample: 1}  # the paper's grid density
+    # two factors at once, where one alone left CNN1 improving at its last epoch: the paper's grid, 4 x the epochs
+    grid_full_epochs_x4: {grid_subsample: 1, epochs_factor: 4, scenes: [room]}
     map_x4: {map_height: 256, models: [cnn1], scenes: [building]}  # the paper's 512 x 256 and 16 x 8 grid (hours on 2 cores)

@@ -15,6 +15,16 @@ def test_shipped_configs_and_scenes_validate():
             assert len(loaded.probes) >= 3 and len(loaded.grid) > 0
 
 
+@pytest.mark.parametrize("addon", ["study", "compression", "pruning", "sweep", "stack"])
+def test_every_add_on_config_validates_over_the_default(addon):
+    """As `--configfile config/config.yaml config/<addon>.yaml` merges them."""
+    from snakemake.utils import update_config
+
+    config = read_yaml(REPO / "config" / "config.yaml")
+    update_config(config, read_yaml(REPO / "config" / f"{addon}.yaml"))
+    validate_config(config)
+
+
 def test_sweep_config_adds_variants_to_the_default():
     from snakemake.utils import update_config
 
