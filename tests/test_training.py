@@ -253,7 +253,7 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
                                method.run(method.prepare([3.0, 1.0, 4.0])), atol=1e-6, rtol=0)
     fast = CNNMethod.load(tmp_path / "cnn3.pt", fast=True)
     display = display_twin(fast, 64, shared)
-    assert display.network is fast and display.display is twins[1].reprojection  # the warp the twins share
+    assert display.base is fast and display.display is twins[1].reprojection  # the warp the twins share
     output = display.run(display.prepare([3.0, 1.0, 4.0]))
     assert output.shape == (1, 3, 64, 128) and display.map_height == 64 and TIMING_ONLY in display.inputs_label
     assert display.variant.startswith("optimised") and "correction at 64x32" in display.variant

@@ -162,10 +162,17 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     rows, shared = [], {}
     idw = next((m for m in methods if m.name == IDW), None)
     baselines = {} if idw is None else {idw.map_height: idw}
+
+    def idw_at(height: int):  # one IDW twin a size: its own row's and every row's baseline there
+        if height not in baselines:
+            baselines[height] = display_twin(idw, height, shared)
+        return baselines[height]
+
     for method in methods:
         timings = [(method, repeats)]
         if full_height != method.map_height and method.name not in full_size_skip:
-            timings.append((display_twin(method, full_height, shared, probe_geometry), full_repeats))
+            twin = idw_at(full_height) if method is idw else display_twin(method, full_height, shared, probe_geometry)
+            timings.append((twin, full_repeats))
         for timed, count in timings:
             height = timed.map_height
             row = {"scene": scene_name, "method": timed.name, "variant": timed.variant,
@@ -173,10 +180,8 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
                    "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
                    "threads": torch.get_num_threads(), "weights": timed.inputs_label}
             if idw is not None:
-                if height not in baselines:
-                    baselines[height] = display_twin(idw, height, shared)
                 # over `repeats` (not the full size's fewer): IDW is cheap, and a short timing is a noisy base
-                baseline = time_method(baselines[height], positions, repeats, exposure, max_seconds)["total_ms"]
+                baseline = time_method(idw_at(height), positions, repeats, exposure, max_seconds)["total_ms"]
                 row |= {"idw_total_ms": baseline, "total_vs_idw": row["total_ms"] / baseline}
             rows.append(row)
     return rows

@@ -103,19 +103,37 @@ class CNNMethod:
         return self.to_radiance(self.run(self.prepare(position)))
 
 
+class WrappedNetwork:
+    """Shared base of the methods that run a trained CNNMethod (`base`) another way (ONNX Runtime, or over a
+    warp at another size): their outputs are the network's, so its conversions to LDR and HDR are theirs."""
+
+    base: CNNMethod
+
+    def to_images(self, output: torch.Tensor) -> np.ndarray:
+        return self.base.to_images(output)
+
+    def to_image(self, output: torch.Tensor, exposure: float) -> np.ndarray:
+        return self.base.to_image(output, exposure)
+
+    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
+        return self.base.to_radiance(output)
+
+    def predict(self, position) -> np.ndarray:
+        return self.to_radiance(self.run(self.prepare(position)))
 
 
-class CorrectionOverWarp:
+class CorrectionOverWarp(WrappedNetwork):
     """A depth-aware CNN at a display size other than the one it was trained at, as an engine runs it: the
     network's correction (CNN3.correction) computed at its trained size from its own warp's features and
     resampled (bilinear) onto the reprojection at the display size. The display warp keeps that size's detail;
     the network sees its inputs at the resolution it learnt on (run at the display size, a fully convolutional
     network's receptive field would shrink in angle by the size ratio, and its cost would grow with its square)."""
 
-    def __init__(self, network: CNNMethod, display: Reprojection):
-        self.network, self.display = network, display
-        self.name, self.device, self.dtype = network.name, network.device, network.dtype
-        self.inputs_label = f"{network.inputs_label}; display warp: {display.inputs_label}"
+    def __init__(self, base: CNNMethod, display: Reprojection):
+        """`base`: the trained network at its own size; `display`: the reprojection at the display size."""
+        self.base, self.display = base, display
+        self.name, self.device, self.dtype = base.name, base.device, base.dtype
+        self.inputs_label = f"{base.inputs_label}; display warp: {display.inputs_label}"
 
     @property
     def map_height(self) -> int:
@@ -123,29 +141,20 @@ class CorrectionOverWarp:
 
     @property
     def variant(self) -> str:
-        h = self.network.map_height
-        return f"{self.network.variant}, correction at {2 * h}x{h} over the warp"
+        h = self.base.map_height
+        return f"{self.base.variant}, correction at {2 * h}x{h} over the warp"
 
     def prepare(self, position) -> tuple:
         """(the network's inputs, the display warp's) at a position (3,)."""
-        return self.network.prepare(position), self.display.prepare(position)
+        return self.base.prepare(position), self.display.prepare(position)
 
     @torch.inference_mode()
     def run(self, prepared: tuple) -> torch.Tensor:
         """(1, 3, h, w) at the display size, in the network's output unit (as CNNMethod.run's)."""
         inputs, display_inputs = prepared
-        network = self.network
-        warped = encode(self.display.run(display_inputs), network.exposure, network.encoding)
-        base = torch.from_numpy(to_unit(warped, network.encoding))[None].to(self.device)
+        network = self.base
+        encoded = encode(self.display.run(display_inputs), network.exposure, network.encoding)
+        warped = torch.from_numpy(to_unit(encoded, network.encoding))[None].to(self.device)
         correction = network.model.correction(*inputs).float()
-        return base + torch.nn.functional.interpolate(correction, size=base.shape[-2:], mode="bilinear",
-                                                      align_corners=False)
-
-    def to_image(self, output: torch.Tensor, exposure: float) -> np.ndarray:
-        return self.network.to_image(output, exposure)
-
-    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
-        return self.network.to_radiance(output)
-
-    def predict(self, position) -> np.ndarray:
-        return self.to_radiance(self.run(self.prepare(position)))
+        return warped + torch.nn.functional.interpolate(correction, size=warped.shape[-2:], mode="bilinear",
+                                                        align_corners=False)

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .cnn import CNNMethod
+from .cnn import CNNMethod, WrappedNetwork
 
 
 def onnx_session(path: str | Path, threads: int | None = None):
@@ -21,7 +21,7 @@ def onnx_session(path: str | Path, threads: int | None = None):
     return onnxruntime.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
 
 
-class OnnxRuntimeMethod:
+class OnnxRuntimeMethod(WrappedNetwork):
     """A trained CNN's exported ONNX file (fp32 or int8) run by ONNX Runtime; inputs and the conversion of
     its maps are its torch model's (`base`), so both are measured the same way."""
 
@@ -50,15 +50,3 @@ class OnnxRuntimeMethod:
 
     def run(self, feed: dict[str, np.ndarray]) -> torch.Tensor:
         return torch.from_numpy(self.session.run(None, feed)[0])
-
-    def to_images(self, output: torch.Tensor) -> np.ndarray:
-        return self.base.to_images(output)
-
-    def to_image(self, output: torch.Tensor, exposure: float) -> np.ndarray:
-        return self.base.to_image(output, exposure)
-
-    def to_radiance(self, output: torch.Tensor) -> np.ndarray:
-        return self.base.to_radiance(output)
-
-    def predict(self, position) -> np.ndarray:
-        return self.to_radiance(self.run(self.prepare(position)))
