@@ -3,6 +3,7 @@ import pandas as pd
 import pytest
 import torch
 
+from probeinterp.core.device import torch_threads
 from probeinterp.core.encoding import decode, encode
 from probeinterp.core.panorama import to_ldr
 from probeinterp.core.names import TIMING_ONLY
@@ -239,6 +240,12 @@ def test_cnn3_trains_on_the_warps_of_its_probes_and_predicts_anywhere(dataset, t
     assert history[-1, 1] < 0.8 * history[0, 1]
     method = CNNMethod.load(tmp_path / "cnn3.pt")
     assert method.predict([3.0, 1.0, 4.0]).shape == (32, 64, 3)
+    # its warp (Dr.Jit) and its network (torch) take turns on the cores: torch runs on one thread in its calls
+    threads_seen = []
+    method.model.register_forward_pre_hook(lambda module, args: threads_seen.append(torch.get_num_threads()))
+    with torch_threads(2):
+        method.run(method.prepare([3.0, 1.0, 4.0]))
+        assert threads_seen == [1] and torch.get_num_threads() == 2
     twin = timing_twin(method, 64)
     assert twin.run(twin.prepare([3.0, 1.0, 4.0])).shape == (1, 3, 64, 128)
     # the twins of the plain and the optimised model, and of the reprojection itself, build one warp between them
@@ -372,3 +379,15 @@ def test_the_validation_split_is_seeded_disjoint_and_never_empty():
     np.testing.assert_array_equal(validation_split(25, 0.2, seed=1)[1], val_index)
     assert len(validation_split(3, 0.01, seed=0)[1]) == 1 and len(validation_split(2, 0.5, seed=0)[0]) == 1
     np.testing.assert_array_equal(validation_split(7, 0.0, seed=0)[0], np.arange(7))
+
+
+def test_torch_threads_sets_the_count_inside_and_restores_it_after_an_error():
+    with torch_threads(3):
+        before = torch.get_num_threads()
+        with pytest.raises(RuntimeError, match="inside"):
+            with torch_threads(1):
+                assert torch.get_num_threads() == 1
+                raise RuntimeError("inside")
+        assert torch.get_num_threads() == before == 3
+        with torch_threads(None):  # unchanged
+            assert torch.get_num_threads() == 3

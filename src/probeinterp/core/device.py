@@ -3,6 +3,7 @@ computes bf16 natively."""
 from __future__ import annotations
 
 import platform
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -39,3 +40,16 @@ def device_name(device) -> str:
     model = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
                   if line.startswith("model name")), None) if Path("/proc/cpuinfo").is_file() else None
     return f"cpu: {model or platform.processor() or platform.machine()}"
+
+
+@contextmanager
+def torch_threads(count: int | None):
+    """torch's intra-op thread count set to `count` inside the block and restored after it (None: unchanged)."""
+    previous = torch.get_num_threads()
+    if count is not None:
+        torch.set_num_threads(count)
+    try:
+        yield
+    finally:
+        if count is not None:
+            torch.set_num_threads(previous)

@@ -178,7 +178,7 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
             row = {"scene": scene_name, "method": timed.name, "variant": timed.variant,
                    "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
                    "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
-                   "threads": torch.get_num_threads(), "weights": timed.inputs_label}
+                   "threads": getattr(timed, "threads", None) or torch.get_num_threads(), "weights": timed.inputs_label}
             if idw is not None:
                 # over `repeats` (not the full size's fewer): IDW is cheap, and a short timing is a noisy base
                 baseline = time_method(idw_at(height), positions, repeats, exposure, max_seconds)["total_ms"]

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..core.device import torch_threads
 from ..core.encoding import decode, encode, to_unit
 from ..core.names import TIMING_ONLY
 from ..core.panorama import to_ldr
@@ -45,6 +46,11 @@ class CNNMethod:
         self.probe_maps = torch.from_numpy(to_unit(saved["probe_maps"].numpy(), self.encoding)).to(self.device)
         self.reprojection = (reprojection or Reprojection(ProbeGeometry(**saved["geometry"]), self.triangulation)
                              if self.inputs.depth_aware else None)
+        # A depth-aware model's every call alternates Dr.Jit's warp and torch on the same cores, and OpenMP's idle
+        # workers spin after each of torch's parallel regions, taking the cores from the next warp (libgomp's spin
+        # is the whole process's setting): on the CPU its torch code runs on one thread (corridor, cnn3 at
+        # 512 x 256: 45 ms a call with two threads, 37 ms with one; CNN3 at 128 x 64: 10-13 ms, 7 ms)
+        self.threads = 1 if self.reprojection is not None and self.device.type == "cpu" else None
         if fast:  # the check's inputs are made only where bf16 is to be checked (a depth-aware one warps ~50 maps)
             check = None if bf16 is not None else (self.prepare(self.check_positions()), self.to_images)
             self.model, self.dtype = optimise_for_inference(self.model, check, bf16)
@@ -74,17 +80,20 @@ class CNNMethod:
 
     def prepare(self, positions) -> tuple[torch.Tensor, ...]:
         """The network's input tensors for a position (3,) or a batch of positions (n, 3)."""
-        return self.inputs.at(self, np.atleast_2d(np.asarray(positions, dtype=np.float64)))
+        with torch_threads(self.threads):
+            return self.inputs.at(self, np.atleast_2d(np.asarray(positions, dtype=np.float64)))
 
     @torch.inference_mode()
     def run(self, inputs: tuple[torch.Tensor, ...]) -> torch.Tensor:
-        return self.model(*inputs)
+        with torch_threads(self.threads):
+            return self.model(*inputs)
 
     def to_images(self, output: torch.Tensor) -> np.ndarray:
         """Every map of a network output (n, 3, h, w) as an LDR image (n, h, w, 3). For LDR training the
         output is already sRGB-encoded, so only clamping and rounding remain."""
         if self.encoding == "ldr":
-            return (output.float().clamp(0, 1) * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()
+            with torch_threads(self.threads):
+                return (output.float().clamp(0, 1) * 255).round().to(torch.uint8).permute(0, 2, 3, 1).cpu().numpy()
         return np.stack([to_ldr(decode(unit, self.exposure, self.encoding), self.exposure)
                          for unit in output.float().cpu().numpy()])
 
@@ -132,7 +141,7 @@ class CorrectionOverWarp(WrappedNetwork):
     def __init__(self, base: CNNMethod, display: Reprojection):
         """`base`: the trained network at its own size; `display`: the reprojection at the display size."""
         self.base, self.display = base, display
-        self.name, self.device, self.dtype = base.name, base.device, base.dtype
+        self.name, self.device, self.dtype, self.threads = base.name, base.device, base.dtype, base.threads
         self.inputs_label = f"{base.inputs_label}; display warp: {display.inputs_label}"
 
     @property
@@ -154,7 +163,8 @@ class CorrectionOverWarp(WrappedNetwork):
         inputs, display_inputs = prepared
         network = self.base
         encoded = encode(self.display.run(display_inputs), network.exposure, network.encoding)
-        warped = torch.from_numpy(to_unit(encoded, network.encoding))[None].to(self.device)
-        correction = network.model.correction(*inputs).float()
-        return warped + torch.nn.functional.interpolate(correction, size=warped.shape[-2:], mode="bilinear",
-                                                        align_corners=False)
+        with torch_threads(self.threads):  # as the network's own calls, for the same reason
+            warped = torch.from_numpy(to_unit(encoded, network.encoding))[None].to(self.device)
+            correction = network.model.correction(*inputs).float()
+            return warped + torch.nn.functional.interpolate(correction, size=warped.shape[-2:], mode="bilinear",
+                                                            align_corners=False)
