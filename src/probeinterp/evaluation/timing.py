@@ -157,8 +157,9 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     A method may come in several variants (plain and optimised): each has its own rows.
 
     Where the methods include the IDW blend, it is timed again right after each row, at the same size and
-    positions over `repeats` predictions, and the row keeps that time and its ratio to it (`idw_total_ms`, `total_vs_idw`): a ratio of
-    two timings a second apart, not of two minutes apart on a machine whose speed drifts."""
+    positions over `repeats` predictions, and the row keeps that time and its ratio to it (`idw_total_ms`,
+    `total_vs_idw`): a ratio of two timings a second apart, not of two minutes apart on a machine whose speed
+    drifts."""
     rows, shared = [], {}
     idw = next((m for m in methods if m.name == IDW), None)
     baselines = {} if idw is None else {idw.map_height: idw}
