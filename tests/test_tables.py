@@ -59,3 +59,16 @@ def test_the_tradeoff_table_takes_any_number_of_variant_tables_none_included():
     both = tradeoff_table(timing, heldout, [slower, slower.iloc[:0]])
     assert len(both) == 3 and set(both["method"]) == {"idw", "cnn1", "cnn1 int8"}
     assert both.set_index("method")["pareto"].to_dict() == {"idw": True, "cnn1": True, "cnn1 int8": False}
+
+
+def test_the_loss_table_has_the_validation_columns_empty_where_a_model_had_no_split():
+    from probeinterp.evaluation.tables import loss_table
+    common = {"scene": "room", "width": 24, "parameters": 10, "epochs": 100, "samples": 70, "encoding": "ldr",
+              "loss": "mse", "lr_schedule": "cosine", "last_loss": 500.0}
+    summaries = pd.DataFrame([{**common, "model": "cnn2"},
+                              {**common, "model": "cnn2_residual", "validation_samples": 10, "best_epoch": 59,
+                               "best_val_loss": 620.0, "last_val_loss": 700.0}])
+    table = loss_table(summaries).set_index("model")
+    assert table.loc["cnn2_residual", ["validation_samples", "best_epoch", "best_val_loss"]].tolist() == [10, 59, 620.0]
+    assert table.loc["cnn2", ["validation_samples", "best_epoch", "best_val_loss"]].isna().all()
+    assert "last_val_loss" not in table

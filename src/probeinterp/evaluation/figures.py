@@ -124,13 +124,17 @@ def plot_scenes(names: list[str], panoramas: list[str | Path], exposures: list[f
 
 
 def plot_loss_curves(histories: dict[tuple[str, str], "pd.DataFrame"], path: str | Path) -> None:
-    """Paper Fig 4: loss per epoch of both CNNs, one panel per scene (log scale)."""
+    """Paper Fig 4: loss per epoch of both CNNs, one panel per scene (log scale); a model trained with a
+    validation split also has its validation MSE, dashed in the same colour."""
     scenes = sorted({scene for scene, _ in histories}, key=[s for s, _ in histories].index)
     fig, axes = _grid_of_axes(len(scenes), min(3, len(scenes)), (4.2, 3.2))
     for ax, scene in zip(axes, scenes):
         for (s, model), history in histories.items():
             if s == scene:
-                ax.plot(history["epoch"], history["loss"], label=model.upper())
+                line, = ax.plot(history["epoch"], history["loss"], label=model.upper())
+                if "val_loss" in history:
+                    ax.plot(history["epoch"], history["val_loss"], linestyle="--", color=line.get_color(),
+                            label=f"{model.upper()} validation")
         ax.set_yscale("log")
         ax.set_title(scene, fontsize=10)
         ax.set_xlabel("epoch")

@@ -81,9 +81,11 @@ def read_summaries(paths: list[str | Path]) -> pd.DataFrame:
 
 def loss_table(summaries: pd.DataFrame) -> pd.DataFrame:
     """Paper Table 1: the last epoch's loss per scene and model (with the size the scene used, and what it was
-    trained under: the loss and the learning rate's schedule)."""
-    return summaries[["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss", "lr_schedule",
-                      "last_loss"]]
+    trained under: the loss and the learning rate's schedule). A model early-stopped on a validation split
+    (training.<model>.validation) also has its split's size, the epoch whose weights it kept and that epoch's
+    validation MSE; the others have them empty."""
+    return summaries.reindex(columns=["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss",
+                                      "lr_schedule", "last_loss", "validation_samples", "best_epoch", "best_val_loss"])
 
 
 def training_time_table(summaries: pd.DataFrame) -> pd.DataFrame:
