@@ -85,7 +85,8 @@ def loss_table(summaries: pd.DataFrame) -> pd.DataFrame:
     (training.<model>.validation) also has its split's size, the epoch whose weights it kept and that epoch's
     validation MSE; the others have them empty."""
     return summaries.reindex(columns=["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss",
-                                      "lr_schedule", "last_loss", "validation_samples", "best_epoch", "best_val_loss"])
+                                      "lr_schedule", "last_loss", "validation_samples", "best_epoch", "best_val_loss"]
+                             ).astype({"validation_samples": "Int64", "best_epoch": "Int64"})  # counts, empty where none
 
 
 def training_time_table(summaries: pd.DataFrame) -> pd.DataFrame:
