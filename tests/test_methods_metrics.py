@@ -325,3 +325,20 @@ def test_a_larger_prediction_is_scored_box_filtered_to_the_truths_size_in_radian
     assert scores["mse"] == 0.0 and scores["flip"] == 0.0
     smaller = truth.reshape(4, 2, 8, 2, 3).mean(axis=(1, 3))
     assert score(truth, smaller, 1.0, lambda reference, test: 0.0)["mse"] > 0  # repeated up, as before
+
+
+def test_timing_rows_time_the_optimised_cnn1_beside_every_row(blends, dataset, tmp_path):
+    from probeinterp.evaluation.timing import timing_rows
+    from probeinterp.methods.cnn import CNNMethod
+    train("cnn1", dataset, tmp_path / "m.pt", width=8, fc_out=64, batch_size=5, epochs=1, lr=1e-3, progress=False)
+    plain, fast = CNNMethod.load(tmp_path / "m.pt"), CNNMethod.load(tmp_path / "m.pt", fast=True)
+    rows = timing_rows("s", [blends["idw"], plain, fast], np.array([[3.0, 1, 4]]), 0.0, repeats=3,
+                       full_height=32, full_repeats=2)
+    assert [(r["method"], r["variant"], r["map_size"]) for r in rows] == [
+        ("idw", "numpy fp32", "16x8"), ("idw", "numpy fp32", "64x32"), ("cnn1", plain.variant, "64x32"),
+        ("cnn1", fast.variant, "64x32")]
+    # the fp32 network is not the baseline: the optimised one is, timed at each row's size; at 16 x 8 (the
+    # blends' own) its five x2 stages cannot run, so that row has no ratio to it
+    assert np.isnan(rows[0]["cnn1_total_ms"]) and np.isnan(rows[0]["total_vs_cnn1"])
+    assert all(r["cnn1_total_ms"] > 0 and r["total_vs_cnn1"] == r["total_ms"] / r["cnn1_total_ms"] for r in rows[1:])
+    assert all(r["total_vs_idw"] == r["total_ms"] / r["idw_total_ms"] for r in rows)

@@ -4,6 +4,7 @@ them every time it parses the Snakefile, and each job's script imports only what
 # the trained networks: methods.registry.MODEL_REGISTRY's keys (cnn2_residual: CNN2 correcting the IDW blend)
 MODELS = ("cnn1", "cnn2", "cnn2_residual", "cnn3")
 CNN_METHODS = MODELS
+CNN1 = MODELS[0]  # the paper's fastest network, optimised: the other speed baseline (the depth-aware methods' goal)
 REPROJECT = "reproject"  # the depth-aware warp of the simplex's probes (methods.reproject.Reprojection)
 IDW = "idw"  # the paper's interpolated reflection probes: the baseline every method is compared with
 PROBE_METHODS = (IDW, "barycentric", "nearest")  # blends of the captured probes (methods.probes.ProbeBlend)

@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from ..core.device import device_name, has_bf16_units
-from ..core.names import IDW, MODELS, REPROJECT
+from ..core.names import CNN1, IDW, MODELS, REPROJECT
 from ..methods.networks import parameter_count
 from ..methods.registry import build_model, model_entry
 
@@ -158,7 +158,7 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
     path = triangulation.world(triangulation.positions[triangulation.simplices].mean(axis=1))
     methods = {IDW: ProbeBlend.from_files(IDW, scene_dir / "probes", triangulation),
                REPROJECT: Reprojection.from_files(scene_dir / "probes", triangulation)}
-    cnn = MODELS[0]  # CNN1, the paper's fastest network: what the warp is measured against
+    cnn = CNN1
     if (scene_dir / "models" / f"{cnn}.pt").is_file():
         methods[cnn] = CNNMethod.load(scene_dir / "models" / f"{cnn}.pt", fast=True)
     exposure = methods[cnn].exposure if cnn in methods else 0.0  # every method's LDR conversion at the CNN's

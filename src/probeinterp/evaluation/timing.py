@@ -2,6 +2,7 @@
 at its trained map size and, through a timing twin, at the engine's size."""
 from __future__ import annotations
 
+import math
 import tempfile
 import time
 from functools import singledispatch
@@ -12,7 +13,7 @@ import numpy as np
 import torch
 
 from ..core.device import device_name
-from ..core.names import IDW, TIMING_ONLY
+from ..core.names import CNN1, IDW, TIMING_ONLY
 from ..engine.export import export_onnx
 from ..engine.quantize import quantize_int8
 from ..methods.cnn import CNNMethod, CorrectionOverWarp
@@ -156,23 +157,34 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     methods named in `full_size_skip`); each timing stops early past `max_seconds` (see time_method).
     A method may come in several variants (plain and optimised): each has its own rows.
 
-    Where the methods include the IDW blend, it is timed again right after each row, at the same size and
-    positions over `repeats` predictions, and the row keeps that time and its ratio to it (`idw_total_ms`,
-    `total_vs_idw`): a ratio of two timings a second apart, not of two minutes apart on a machine whose speed
-    drifts."""
+    Each baseline among the methods (the IDW blend; the optimised CNN1, the paper's fastest network) is timed
+    again right after each row, at the same size and positions, and the row keeps that time and its ratio to it
+    (`idw_total_ms`, `total_vs_idw`; `cnn1_total_ms`, `total_vs_cnn1`): a ratio of two timings a second apart,
+    not of two minutes apart on a machine whose speed drifts. IDW over `repeats` predictions at every size (it
+    is cheap, and a short timing is a noisy base); CNN1 over as many as the row's own."""
     rows, shared = [], {}
-    idw = next((m for m in methods if m.name == IDW), None)
-    baselines = {} if idw is None else {idw.map_height: idw}
+    baselines = {name: method for name, method in
+                 ((IDW, next((m for m in methods if m.name == IDW), None)),
+                  (CNN1, next((m for m in methods if m.name == CNN1 and getattr(m, "fast", False)), None)))
+                 if method is not None}
+    twins = {(name, method.map_height): method for name, method in baselines.items()}
 
-    def idw_at(height: int):  # one IDW twin a size: its own row's and every row's baseline there
-        if height not in baselines:
-            baselines[height] = display_twin(idw, height, shared)
-        return baselines[height]
+    def baseline_at(name: str, height: int):
+        """One twin a baseline and size, its own rows' and every row's; None at a size a network cannot run at
+        (a height its stages do not divide): those rows have no ratio to it."""
+        if (name, height) not in twins:
+            try:
+                twins[name, height] = display_twin(baselines[name], height, shared)
+            except ValueError:
+                twins[name, height] = None
+        return twins[name, height]
 
     for method in methods:
         timings = [(method, repeats)]
         if full_height != method.map_height and method.name not in full_size_skip:
-            twin = idw_at(full_height) if method is idw else display_twin(method, full_height, shared, probe_geometry)
+            own = next((name for name, base in baselines.items() if base is method), None)
+            twin = (baseline_at(own, full_height) if own else
+                    display_twin(method, full_height, shared, probe_geometry))
             timings.append((twin, full_repeats))
         for timed, count in timings:
             height = timed.map_height
@@ -180,9 +192,10 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
                    "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
                    "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
                    "threads": getattr(timed, "threads", None) or torch.get_num_threads(), "weights": timed.inputs_label}
-            if idw is not None:
-                # over `repeats` (not the full size's fewer): IDW is cheap, and a short timing is a noisy base
-                baseline = time_method(idw_at(height), positions, repeats, exposure, max_seconds)["total_ms"]
-                row |= {"idw_total_ms": baseline, "total_vs_idw": row["total_ms"] / baseline}
+            for name in baselines:
+                base = baseline_at(name, height)
+                base_ms = math.nan if base is None else time_method(
+                    base, positions, repeats if name == IDW else count, exposure, max_seconds)["total_ms"]
+                row |= {f"{name}_total_ms": base_ms, f"total_vs_{name}": row["total_ms"] / base_ms}
             rows.append(row)
     return rows
