@@ -2,6 +2,7 @@
 at its trained map size and, through a timing twin, at the engine's size."""
 from __future__ import annotations
 
+import logging
 import math
 import tempfile
 import time
@@ -21,6 +22,7 @@ from ..methods.onnx import OnnxRuntimeMethod
 from ..methods.probes import ProbeBlend
 from ..methods.reproject import ProbeGeometry, Reprojection
 
+log = logging.getLogger(__name__)
 MIN_TIMED_REPEATS = 10  # a time cap never leaves fewer repeats than this
 
 
@@ -175,7 +177,8 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
         if (name, height) not in twins:
             try:
                 twins[name, height] = display_twin(baselines[name], height, shared)
-            except ValueError:
+            except ValueError as error:  # the network's architecture at that height
+                log.warning("no %s baseline at map height %d: %s", name, height, error)
                 twins[name, height] = None
         return twins[name, height]
 
