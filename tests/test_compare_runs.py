@@ -42,8 +42,8 @@ def test_a_missing_table_or_row_is_a_difference(tmp_path):
     assert any(p.startswith("loss.csv: missing") for p in problems)
 
 
-@pytest.mark.parametrize("name", ["total_ms", "full_total_vs_idw", "total_vs_cnn1", "wall_s", "samples_per_s", "fps", "pareto",
-                                  "full_speedup_vs_fp32", "repeats"])
+@pytest.mark.parametrize("name", ["total_ms", "full_total_vs_idw", "total_vs_cnn1", "wall_s", "samples_per_s", "fps",
+                                  "pareto", "full_speedup_vs_fp32", "repeats"])
 def test_timed_names(name):
     assert compare_runs.TIMED.search(name)
 

@@ -84,9 +84,11 @@ def loss_table(summaries: pd.DataFrame) -> pd.DataFrame:
     trained under: the loss and the learning rate's schedule). A model early-stopped on a validation split
     (training.<model>.validation) also has its split's size, the epoch whose weights it kept and that epoch's
     validation MSE; the others have them empty."""
-    return summaries.reindex(columns=["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss",
-                                      "lr_schedule", "last_loss", "validation_samples", "best_epoch", "best_val_loss"]
-                             ).astype({"validation_samples": "Int64", "best_epoch": "Int64"})  # counts, empty where none
+    trained = summaries[["scene", "model", "width", "parameters", "epochs", "samples", "encoding", "loss",
+                         "lr_schedule", "last_loss"]]
+    validation = summaries.reindex(columns=["validation_samples", "best_epoch", "best_val_loss"]).astype(
+        {"validation_samples": "Int64", "best_epoch": "Int64"})  # counts, empty where a model had no split
+    return trained.join(validation)
 
 
 def training_time_table(summaries: pd.DataFrame) -> pd.DataFrame:

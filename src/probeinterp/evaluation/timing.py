@@ -165,10 +165,9 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     not of two minutes apart on a machine whose speed drifts. IDW over `repeats` predictions at every size (it
     is cheap, and a short timing is a noisy base); CNN1 over as many as the row's own."""
     rows, shared = [], {}
-    baselines = {name: method for name, method in
-                 ((IDW, next((m for m in methods if m.name == IDW), None)),
-                  (CNN1, next((m for m in methods if m.name == CNN1 and getattr(m, "fast", False)), None)))
-                 if method is not None}
+    idw = next((m for m in methods if m.name == IDW), None)
+    cnn1 = next((m for m in methods if m.name == CNN1 and getattr(m, "fast", False)), None)
+    baselines = {name: method for name, method in ((IDW, idw), (CNN1, cnn1)) if method is not None}
     twins = {(name, method.map_height): method for name, method in baselines.items()}
 
     def baseline_at(name: str, height: int):
