@@ -8,8 +8,8 @@ from probeinterp.capture.render import PanoramaRenderer, capture, scene_geometry
 from probeinterp.core.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
 from probeinterp.evaluation.timing import timing_twin
 from probeinterp.methods.registry import build_model
-from probeinterp.methods.reproject import (MeshCaster, ProbeGeometry, Reprojection, feature_channels, features,
-                                          tile_order, warp)
+from probeinterp.methods.reproject import (RAY_NUDGE, MeshCaster, ProbeGeometry, Reprojection, feature_channels,
+                                          features, tile_order, warp)
 from probeinterp.scene.triangulation import Triangulation
 
 H = 64
@@ -22,10 +22,11 @@ def texture(points: np.ndarray) -> np.ndarray:
                      0.3 + 0.2 * np.sin(0.5 * (x + y + z))], -1).astype(np.float32)
 
 
-def cast(position, boxes, height=H):
-    """(radiance, radial depth, normals) seen from `position` through pixel centres of a latlong map, in a
-    world of axis-aligned boxes (lo, hi, inside): the viewer inside a box sees its walls, outside its faces."""
-    d = pixel_directions(height, 2 * height)
+def cast(position, boxes, height=H, nudge=0.0):
+    """(radiance, radial depth, normals) seen from `position` through pixel centres of a latlong map (moved by
+    `nudge` pixels down and across, as the warp's rays are: RAY_NUDGE), in a world of axis-aligned boxes
+    (lo, hi, inside): the viewer inside a box sees its walls, outside its faces."""
+    d = pixel_directions(height, 2 * height, np.full((height, 2 * height, 2), nudge))
     o = np.asarray(position, dtype=np.float64)
     best = np.full(d.shape[:2], np.inf)
     normal = np.zeros(d.shape)
@@ -72,11 +73,13 @@ def reproject(geometry, query, weights=(1 / 3, 1 / 3, 1 / 3)):
 def test_a_probe_at_the_query_reproduces_itself():
     geometry = geometry_of([ROOM])
     result = reproject(geometry, PROBES[1], weights=(0.0, 1.0, 0.0))
-    error = np.abs(result.result - cast(PROBES[1], [ROOM])[0]).max(axis=-1)
+    error = np.abs(result.result - cast(PROBES[1], [ROOM], nudge=RAY_NUDGE)[0]).max(axis=-1)
     assert not result.hole.any()
-    # exact, except where another probe's mesh, a chord across a concave corner of the room, stands more
-    # than AGREE_STEPS pixel angles in front of the corner: there it is the nearest surface (1 pixel here)
-    assert (error > 1e-5).mean() < 1e-3 and error.max() < 0.01
+    # exact up to the rays' nudge (the corners' blend RAY_NUDGE pixels from a corner, against the texture
+    # there: 7e-5 at most), except where another probe's mesh, a chord across a concave corner of the room,
+    # stands more than AGREE_STEPS pixel angles in front of the corner: there it is the nearest surface
+    # (1 pixel here)
+    assert (error > 1e-4).mean() < 1e-3 and error.max() < 0.01
 
 
 @pytest.mark.parametrize("height, width", [(8, 16), (6, 10), (1, 3)])
@@ -110,7 +113,7 @@ def test_reprojection_in_a_box_room_is_exact_up_to_resampling():
     # the nearest surface is at the true distance (walls are planes), except near the room's edges and
     # corners, where the meshes are chords of the corner and their cracks are splats, which lie SPLAT_STEPS
     # pixel angles (10 % at this size) behind and spread to the next pixel
-    true_depth = cast(query, [ROOM])[1]
+    true_depth = cast(query, [ROOM], nudge=RAY_NUDGE)[1]
     relative = np.abs(result.depth / true_depth - 1)
     assert np.quantile(relative, 0.9) < 1e-5 and relative.max() < 0.15
 
@@ -184,7 +187,7 @@ def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes
     np.testing.assert_array_equal(cast_twin.geometry.depths[0], cast(PROBES[0], [ROOM], 2 * H)[1].ravel())
     assert "cast in the scene" in cast_twin.inputs_label and "upsampled" in bigger.inputs_label
     for k in range(3):
-        assert cast_twin.geometry.view(k).splat_count < 0.7 * bigger.geometry.view(k).splat_count
+        assert len(cast_twin.geometry.view(k).splat_pixels) < 0.7 * len(bigger.geometry.view(k).splat_pixels)
         assert len(cast_twin.geometry.triangles(k)) > len(bigger.geometry.triangles(k))
     unit = features(method.warp(prepared), 0.0, "ldr")
     assert unit.shape == (feature_channels(3), H, 2 * H) and unit.min() >= 0 and unit.max() <= 1

@@ -21,6 +21,7 @@ from ..methods.reproject import (
     AGREE_STEPS,
     EDGE_FADE,
     OCCLUSION_FADE,
+    RAY_NUDGE,
     SPLAT_STEPS,
     ProbeGeometry,
     Reprojection,
@@ -93,11 +94,12 @@ def export_probe_meshes(reprojection: Reprojection, out_dir: str | Path) -> dict
 
 
 def render_meshes(paths: list[Path], position, height: int) -> list[np.ndarray]:
-    """Each PLY in `paths` rendered alone by Mitsuba from `position` through pixel centres of a latlong map
-    (height, 2 height): its interpolated vertex colour where a ray first hits it, from either side, NaN where
-    none does."""
+    """Each PLY in `paths` rendered alone by Mitsuba from `position` through the warp's rays, the pixel centres
+    of a latlong map (height, 2 height) nudged by RAY_NUDGE (exact centres from a probe's own position pass
+    through its mesh's vertices, where Embree lets some slip between the triangles): its interpolated vertex
+    colour where a ray first hits it, from either side, NaN where none does."""
     mi, dr = mitsuba()
-    d = pixel_directions(height, 2 * height).reshape(-1, 3)
+    d = pixel_directions(height, 2 * height, np.full((height, 2 * height, 2), RAY_NUDGE)).reshape(-1, 3)
     renders = []
     for path in paths:
         scene = mi.load_dict({"type": "scene", "mesh": {"type": "ply", "filename": str(path)}})

@@ -155,9 +155,10 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
 
     scene_dir = Path(scene_dir)
     triangulation = Triangulation.from_json(scene_dir / "triangulation.json")
-    path = triangulation.world(triangulation.positions[triangulation.simplices].mean(axis=1))
     methods = {IDW: ProbeBlend.from_files(IDW, scene_dir / "probes", triangulation),
                REPROJECT: Reprojection.from_files(scene_dir / "probes", triangulation)}
+    # the probes' own capture positions (the triangulation's plane has no height): each simplex's centroid
+    path = methods[REPROJECT].geometry.positions[triangulation.simplices].mean(axis=1)
     cnn = CNN1
     if (scene_dir / "models" / f"{cnn}.pt").is_file():
         methods[cnn] = CNNMethod.load(scene_dir / "models" / f"{cnn}.pt", fast=True)

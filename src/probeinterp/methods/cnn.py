@@ -74,7 +74,11 @@ class CNNMethod:
 
     def check_positions(self) -> np.ndarray:
         """Where reduced precision is checked: every probe (one-hot IDW weights) and every simplex's
-        centroid (all its probes blended), a spread of real inputs over the whole probe hull."""
+        centroid (all its probes blended), a spread of real inputs over the whole probe hull. A depth-aware
+        model's warp sees the height too: its probes' own capture positions (a plane's coordinates have none)."""
+        if self.reprojection is not None:
+            positions = self.reprojection.geometry.positions
+            return np.concatenate([positions, positions[self.triangulation.simplices].mean(axis=1)])
         coords = self.triangulation.positions
         return self.triangulation.world(np.concatenate([coords, coords[self.triangulation.simplices].mean(axis=1)]))
 

@@ -47,9 +47,10 @@ SPLAT_STEPS = 2.0
 # surface and are blended: a probe's mesh is a chord of the true surface, off by up to about a pixel angle
 # across a concave corner, so the tolerance scales with the map's resolution.
 AGREE_STEPS = 2.0
-# A probe's mesh shows one of its pixels when the pixel's own ray hits the mesh within this relative distance
-# of the pixel's depth (float32 casting); the pixels it does not show keep a point splat.
-SHOWN_TOLERANCE = 1e-4
+# The query's rays leave this fraction of a pixel below and beside the pixel centres, across the mesh's pixel
+# quads, not along an edge: from a probe's own position a ray through a centre would pass exactly through a
+# vertex of its mesh, where Embree's (not watertight) test lets about 7 % of them slip between the six triangles.
+RAY_NUDGE = 1e-4
 # A probe's inverse-distance weight fades linearly to zero as its barycentric coordinate goes from this to 0
 # (the query nears the simplex's edge opposite it): narrow enough to keep the IDW blend's accuracy inside the
 # simplex (held-out MSE within 3 % of unfaded IDW weights in every default scene), wide enough to be smooth.
@@ -120,6 +121,7 @@ class ProbeGeometry:
         self.height, self.width = h, w
         self.positions = np.asarray(positions, dtype=np.float64)
         self.directions = pixel_directions(h, w).reshape(h * w, 3)
+        self.cast_directions = pixel_directions(h, w, np.full((h, w, 2), RAY_NUDGE)).reshape(h * w, 3)
         self.ray_order = tile_order(h, w)  # the order every probe's caster casts the query's rays in
         depths = np.asarray(depths, dtype=np.float64).reshape(n, h * w)
         self.valid = np.isfinite(depths)
@@ -131,6 +133,7 @@ class ProbeGeometry:
         # millimetres a kilometre away
         self.origin = self.positions.mean(axis=0)
         self._views: list[ProbeView] | None = None
+        self._splats: Splats | None = None
         self._triangles: dict[int, np.ndarray] = {}
 
     def triangles(self, k: int) -> np.ndarray:
@@ -144,10 +147,17 @@ class ProbeGeometry:
         return self._triangles[k]
 
     def view(self, k: int) -> "ProbeView":
-        """Probe k's mesh, BVH and point splats (every probe's built at once, so that no query pays for one)."""
+        """Probe k's mesh and BVH (every probe's built at once, with the splats, so that no query pays for one)."""
         if self._views is None:
             self._views = [ProbeView(self, k) for k in range(len(self.positions))]
+            self._splats = Splats(self, self._views)
         return self._views[k]
+
+    @property
+    def splats(self) -> "Splats":
+        """Every probe's point splats."""
+        self.view(0)
+        return self._splats
 
     def cast(self, k: int, query) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
@@ -162,97 +172,138 @@ class ProbeGeometry:
 
 
 class ProbeView:
-    """What probe k of a geometry shows from any query: its mesh's first hits (MeshCaster), its sky, and the
-    point splats of its surface pixels that its mesh does not show from the probe itself (a column one pixel
-    wide) or that lie on the mesh's border (fewer than the six triangles of an inner vertex), whose splats
+    """What probe k of a geometry shows from any query: its mesh's first hits (MeshCaster) and its sky, and
+    which of its surface pixels keep a point splat (Splats): those that are not inner vertices of its mesh
+    (fewer than six triangles), in no triangle (a column one pixel wide) or on the mesh's border, whose splats
     fill the cracks a broken surface opens from other viewpoints. Inside the mesh a splat would always lie
-    behind it. Splats lie SPLAT_STEPS pixel angles behind their point."""
+    behind it. (From the probe itself the mesh is a height field over the pixels' directions, so it shows
+    every vertex of its triangles.)"""
 
     def __init__(self, geometry: ProbeGeometry, k: int):
-        mi, dr = self.mi, self.dr = mitsuba()
-        self.height, self.width = geometry.height, geometry.width
         triangles = geometry.triangles(k)
         vertices = geometry.points[k] - geometry.origin
-        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k], geometry.directions,
-                                 geometry.ray_order)
-        _, own, _ = self.caster.cast(geometry.relative(geometry.positions[k]))  # also compiles the probe's kernel
-        own, depths = own.numpy(), geometry.depths[k]
-        with np.errstate(invalid="ignore"):  # inf - inf where neither sees a surface: not shown
-            shown = np.abs(own - depths) <= SHOWN_TOLERANCE * depths
-        inside = np.bincount(triangles.reshape(-1), minlength=len(own)) == 6
-        splats = np.flatnonzero(geometry.valid[k] & ~(shown & inside))
-        self.splat_count = len(splats)
-        self.splat_points = _vectors(mi, vertices[splats], mi.Point3f)
-        # one lane per splat and pixel around it, four a splat: the splat and the corner's row and column
-        # offsets (0 or 1), so that spreading the splats is one pass over 4 x their count
-        corners = np.tile(np.arange(4), len(splats))
-        self.corner_splat = mi.UInt32(np.repeat(np.arange(len(splats)), 4))
-        self.corner_row, self.corner_col = mi.Bool(corners >= 2), mi.Bool(corners % 2 == 1)
-        self.corner_colours = _vectors(mi, np.repeat(geometry.colours[k][splats], 4, axis=0), mi.Color3f)
-        dr.eval(self.splat_points, self.corner_splat, self.corner_row, self.corner_col, self.corner_colours)
-        self.nearest(dr.opaque(mi.Point3f, geometry.relative(geometry.positions[k])))  # compiles its splat kernels
+        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k],
+                                 geometry.cast_directions, geometry.ray_order)
+        inside = np.bincount(triangles.reshape(-1), minlength=len(vertices)) == 6
+        self.splat_pixels = np.flatnonzero(geometry.valid[k] & ~inside)
+        self.caster.cast(geometry.relative(geometry.positions[k]))  # compiles the probe's kernel
 
-    def nearest(self, query) -> tuple:
-        """(coverage, depth, colour) Dr.Jit arrays over the query's pixels, evaluated: the share of each pixel
-        the probe covers (0-1) and its nearest fragment there, mesh or splats. `query` is an opaque Point3f
-        relative to the geometry's origin.
 
-        A mesh hit or the probe's sky covers its pixel. A splat is spread over the four pixels around where it
-        lands (smoothstep-bilinear weights), so a pixel's splat coverage is the sum (at most 1) of the weights
-        of the splats on its nearest splatted surface (within AGREE_STEPS pixel angles of the nearest), and it
-        changes continuously as the query moves: a splat landing in one pixel alone would hop from pixel to
-        pixel, a flicker of the splats' whole contrast. Splats in front of the mesh cover their share over
-        it; in front of the probe's sky they cover only their share."""
+class Splats:
+    """Every probe's point splats in one set of arrays (ProbeView.splat_pixels), spread over the query's pixels
+    for all the probes of a simplex at once: one projection and one accumulation kernel for them all, into
+    one buffer of probes x pixels. Splats lie SPLAT_STEPS pixel angles behind their point."""
+
+    def __init__(self, geometry: ProbeGeometry, views: list[ProbeView]):
+        self.mi, self.dr = mi, dr = mitsuba()
+        self.height, self.width = geometry.height, geometry.width
+        self.counts = [len(view.splat_pixels) for view in views]
+        self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+        points = [geometry.points[k][view.splat_pixels] - geometry.origin for k, view in enumerate(views)]
+        colours = [geometry.colours[k][view.splat_pixels] for k, view in enumerate(views)]
+        self.points = _vectors(mi, np.concatenate(points), mi.Point3f)
+        self.colours = _vectors(mi, np.concatenate(colours), mi.Color3f)
+        dr.eval(self.points, self.colours)
+        self._simplices: dict[tuple[int, ...], tuple] = {}
+
+    def _lanes(self, probes: tuple[int, ...]) -> tuple:
+        """(splat indices, the first buffer pixel of each splat's probe, count) of a simplex's probes' splats,
+        made once a simplex."""
+        if probes not in self._simplices:
+            mi, pixels = self.mi, self.height * self.width
+            splats = np.concatenate([np.arange(self.starts[k], self.starts[k + 1]) for k in probes])
+            base = np.repeat(np.arange(len(probes)) * pixels, [self.counts[k] for k in probes])
+            lanes = (mi.UInt32(splats.astype(np.uint32)), mi.UInt32(base.astype(np.uint32)), len(splats))
+            self.dr.eval(*lanes[:2])
+            self._simplices[probes] = lanes
+        return self._simplices[probes]
+
+    def spread(self, probes, query) -> list[tuple | None]:
+        """Each probe's (alpha, depth, colour) Dr.Jit arrays over the query's pixels (None for a probe without
+        splats), unevaluated but for the scatters: the share of each pixel its splats cover (0-1), their
+        depth and colour. `query` is an opaque Point3f relative to the geometry's origin.
+
+        A splat is spread over the four pixels around where it lands (smoothstep-bilinear weights), so a
+        pixel's splat coverage is the sum (at most 1) of the weights of the splats on its nearest splatted
+        surface (within AGREE_STEPS pixel angles of the nearest), and it changes continuously as the query
+        moves: a splat landing in one pixel alone would hop from pixel to pixel, a flicker of the splats' whole
+        contrast."""
         mi, dr = self.mi, self.dr
-        covered, mesh_depth, mesh_colour = self.caster.cast(query)
-        coverage = mi.Float(covered)
-        if not self.splat_count:
-            return coverage, mesh_depth, mesh_colour
-        offset = self.splat_points - query
+        probes = tuple(int(k) for k in probes)
+        splat, base, count = self._lanes(probes)
+        if not count:
+            return [None] * len(probes)
+        offset = dr.gather(mi.Point3f, self.points, splat) - query
         distance = dr.norm(offset)
         safe = dr.select(distance > 0, distance, 1)
         # the splat's position in pixel units, relative to the pixel centres (at half-integers)
         row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi) - 0.5
         col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi)) - 0.5
         behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
-        # each splat's corners (the projection once a splat: its trigonometry is the cost)
-        row, col, behind = (dr.gather(mi.Float, value, self.corner_splat) for value in (row, col, behind))
+        dr.eval(row, col, behind)  # the projection once a splat: its trigonometry is the cost
+        # one lane per splat and pixel around it, four a splat: the corner's row and column offsets (0 or 1)
+        lane = dr.arange(mi.UInt32, 4 * count)
+        corner_splat, corner = lane >> 2, lane & 3
+        corner_row, corner_col = corner >= 2, (corner & 1) == 1
+        row, col, behind = (dr.gather(mi.Float, value, corner_splat) for value in (row, col, behind))
         row0, col0 = dr.floor(row), dr.floor(col)
         # smoothstep, not linear, weights: still a partition of unity, continuous, but a splat near a pixel
         # centre stays in that pixel (held-out MSE as the single-pixel splats' in every scene, 1 % higher
         # with linear weights in corridor)
         fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (row - row0, col - col0))
-        weight = (dr.select(self.corner_row, fraction_row, 1 - fraction_row)
-                  * dr.select(self.corner_col, fraction_col, 1 - fraction_col))
-        r = dr.clip(mi.Int32(row0) + dr.select(self.corner_row, 1, 0), 0, self.height - 1)  # the poles keep it
-        c = mi.Int32(col0) + dr.select(self.corner_col, 1, 0)
+        weight = (dr.select(corner_row, fraction_row, 1 - fraction_row)
+                  * dr.select(corner_col, fraction_col, 1 - fraction_col))
+        r = dr.clip(mi.Int32(row0) + dr.select(corner_row, 1, 0), 0, self.height - 1)  # the poles keep it
+        c = mi.Int32(col0) + dr.select(corner_col, 1, 0)
         c = dr.select(c < 0, c + self.width, dr.select(c >= self.width, c - self.width, c))
-        pixel, lands = mi.UInt32(r * self.width + c), weight > 0
+        pixel, lands = dr.gather(mi.UInt32, base, corner_splat) + mi.UInt32(r * self.width + c), weight > 0
         pixels = self.height * self.width
+        size = len(probes) * pixels
         atomic = dr.ReduceMode.Direct  # plain atomics: the default copies the pixel buffers once a thread
-        splat_depth = dr.full(mi.Float, math.inf, pixels)
-        dr.scatter_reduce(dr.ReduceOp.Min, splat_depth, behind, pixel, lands, mode=atomic)
-        dr.eval(splat_depth)
+        depth = dr.full(mi.Float, math.inf, size)
+        dr.scatter_reduce(dr.ReduceOp.Min, depth, behind, pixel, lands, mode=atomic)
+        dr.eval(depth)
         agree = 1 + AGREE_STEPS * math.pi / self.height
-        on_front = lands & (behind <= dr.gather(mi.Float, splat_depth, pixel) * agree)
-        weight_sum, colour_sum = dr.zeros(mi.Float, pixels), dr.zeros(mi.Color3f, pixels)
+        on_front = lands & (behind <= dr.gather(mi.Float, depth, pixel) * agree)
+        colour = dr.gather(mi.Color3f, self.colours, dr.gather(mi.UInt32, splat, corner_splat))
+        weight_sum, colour_sum = dr.zeros(mi.Float, size), dr.zeros(mi.Color3f, size)
         dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front, mode=atomic)
-        dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, self.corner_colours * weight, pixel, on_front, mode=atomic)
-        alpha = dr.minimum(weight_sum, 1)
-        splat_colour = colour_sum / dr.maximum(weight_sum, 1e-30)
-        front = (alpha > 0) & (splat_depth < mesh_depth)  # splats in front of the mesh, or where it is missing
-        # over the mesh, the splats' open share shows the mesh; over the probe's sky (no surface) it stays
-        # open, for the other probes' surfaces or the fill
-        mesh_hit = dr.isfinite(mesh_depth)
-        colour = dr.select(front, dr.select(mesh_hit, alpha * splat_colour + (1 - alpha) * mesh_colour, splat_colour),
-                           mesh_colour)
-        coverage = dr.select(front, dr.select(mesh_hit, 1, alpha), coverage)
-        # over the mesh, the depth goes from the mesh's to the splats' with their share: a splat spread onto the
-        # next pixel of a surface seen at a grazing angle, farther there than the splat's offset, barely moves it
-        depth = dr.select(front, dr.select(mesh_hit, alpha * splat_depth + (1 - alpha) * mesh_depth, splat_depth),
-                          mesh_depth)
-        dr.eval(coverage, depth, colour)
-        return coverage, depth, colour
+        dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, colour * weight, pixel, on_front, mode=atomic)
+        dr.eval(weight_sum, colour_sum)
+        index = dr.arange(mi.UInt32, pixels)
+        layers = []
+        for i, k in enumerate(probes):
+            at = index + i * pixels
+            total = dr.gather(mi.Float, weight_sum, at)
+            layers.append((dr.minimum(total, 1), dr.gather(mi.Float, depth, at),
+                           dr.gather(mi.Color3f, colour_sum, at) / dr.maximum(total, 1e-30))
+                          if self.counts[k] else None)
+        return layers
+
+
+def nearest_fragment(mesh: tuple, splats: tuple | None) -> tuple:
+    """(coverage, depth, colour) Dr.Jit arrays over the query's pixels of one probe: the share of each pixel it
+    covers (0-1) and its nearest fragment there, of its mesh (MeshCaster.cast) or its splats (Splats.spread).
+    A mesh hit or the probe's sky covers its pixel; splats in front of the mesh cover their share over it, in
+    front of the probe's sky only their share."""
+    mi, dr = mitsuba()
+    covered, mesh_depth, mesh_colour = mesh
+    coverage = mi.Float(covered)
+    if splats is None:
+        return coverage, mesh_depth, mesh_colour
+    alpha, splat_depth, splat_colour = splats
+    front = (alpha > 0) & (splat_depth < mesh_depth)  # splats in front of the mesh, or where it is missing
+    # over the mesh, the splats' open share shows the mesh; over the probe's sky (no surface) it stays
+    # open, for the other probes' surfaces or the fill
+    mesh_hit = dr.isfinite(mesh_depth)
+    colour = dr.select(front, dr.select(mesh_hit, alpha * splat_colour + (1 - alpha) * mesh_colour, splat_colour),
+                       mesh_colour)
+    coverage = dr.select(front, dr.select(mesh_hit, 1, alpha), coverage)
+    # over the mesh, the depth goes from the mesh's to the splats' with their share: a splat spread onto the
+    # next pixel of a surface seen at a grazing angle, farther there than the splat's offset, barely moves it
+    depth = dr.select(front, dr.select(mesh_hit, alpha * splat_depth + (1 - alpha) * mesh_depth, splat_depth),
+                      mesh_depth)
+    return coverage, depth, colour
 
 
 def _vectors(mi, array: np.ndarray, kind):
@@ -383,12 +434,12 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     # angles, and hides what i leaves open (filled from the plain blend) wherever j covers; in both, by the
     # share of the pixel j covers times j's confidence: its weight, faded below OCCLUSION_FADE
     confidence = [dr.minimum(w / OCCLUSION_FADE, 1) for w in weight]
-    views, maps = [], []
-    for k, w in zip(probes, weights):
-        view = geometry.view(int(k))
-        maps.append(view.caster.map)
-        views.append(view.nearest(query) if w > 0 else
-                     (dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)))
+    casters = [geometry.view(int(k)).caster for k in probes]
+    maps = [caster.map for caster in casters]
+    meshes = [caster.cast(query) if w > 0 else None for caster, w in zip(casters, weights)]
+    views = [nearest_fragment(mesh, splats) if mesh is not None else
+             (dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels))
+             for mesh, splats in zip(meshes, geometry.splats.spread(probes, query))]
     plain = sum((w * m for w, m in zip(weight, maps)), mi.Color3f(0))
     agree = 1 + AGREE_STEPS * math.pi / height
     visibility, open_visibility = [], []
