@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +92,11 @@ class Triangulation:
         positions = np.array([[p[a] for a in AXIS_NAMES[dimension]] for p in data["probes"]], dtype=np.float64)
         return cls(ids, positions.reshape(-1, dimension), np.asarray(data[SIMPLEX_NAMES[dimension]], dtype=np.int64))
 
+    @cached_property
+    def _frames(self) -> tuple:
+        """The simplices' barycentric_frames: locate runs once a prediction."""
+        return barycentric_frames(self.positions[self.simplices])
+
     def coordinates(self, world) -> np.ndarray:
         """The coordinates (..., d) this decomposition works in, of world positions (..., 3)."""
         return np.asarray(world, dtype=np.float64)[..., list(AXES[self.dimension])]
@@ -104,7 +110,7 @@ class Triangulation:
         closest one (the first in order among equally close ones). All simplices are tested at once."""
         coords = np.asarray(coords, dtype=np.float64)
         vertices = self.positions[self.simplices]
-        bary, inside = inside_barycentric(vertices, coords)
+        bary, inside = inside_barycentric(vertices, coords, self._frames)
         if inside.any():
             best = int(np.flatnonzero(inside)[0])
             return self.simplices[best], bary[best]
@@ -170,16 +176,25 @@ def _relative(simplices: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.
     return vertices, np.asarray(point, dtype=np.float64) - origin[:, 0], size
 
 
-def inside_barycentric(simplices: np.ndarray, point) -> tuple[np.ndarray, np.ndarray]:
-    """For each full-dimensional simplex (m, d + 1, d): the barycentric coordinates (m, d + 1) of the point
-    and whether it lies inside (all of them >= -INSIDE_TOLERANCE; never for a flat simplex). Inside, they
-    are clipped to >= 0 and renormalised."""
-    vertices, p, size = _relative(simplices, point)
+def barycentric_frames(simplices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What inside_barycentric needs of each full-dimensional simplex (m, d + 1, d) for any point, once: its
+    centroid (m, d) (precision with large coordinates), its first vertex relative to it (m, d), the inverse
+    of its edge matrix (m, d, d) (the identity's for a flat simplex) and whether it is not flat (m,)."""
+    simplices = np.asarray(simplices, dtype=np.float64)
+    vertices, _, size = _relative(simplices, simplices[:, 0])
     edges = np.swapaxes(vertices[:, 1:] - vertices[:, :1], 1, 2)  # (m, d, d): columns are the edges
     d = edges.shape[1]
     solvable = np.abs(np.linalg.det(edges)) > 1e-12 * size ** (d / 2)
-    safe = np.where(solvable[:, None, None], edges, np.eye(d))
-    weights = np.linalg.solve(safe, (p - vertices[:, 0])[..., None])[..., 0]
+    inverse = np.linalg.inv(np.where(solvable[:, None, None], edges, np.eye(d)))
+    return simplices.mean(axis=1), vertices[:, 0], inverse, solvable
+
+
+def inside_barycentric(simplices: np.ndarray, point, frames: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """For each full-dimensional simplex (m, d + 1, d): the barycentric coordinates (m, d + 1) of the point
+    and whether it lies inside (all of them >= -INSIDE_TOLERANCE; never for a flat simplex). Inside, they
+    are clipped to >= 0 and renormalised. `frames`: the simplices' barycentric_frames, when kept."""
+    origin, first, inverse, solvable = barycentric_frames(simplices) if frames is None else frames
+    weights = np.einsum("mij,mj->mi", inverse, np.asarray(point, dtype=np.float64) - origin - first)
     bary = np.concatenate([1 - weights.sum(axis=1, keepdims=True), weights], axis=1)
     inside = solvable & (bary.min(axis=1) >= -INSIDE_TOLERANCE)
     clipped = np.clip(bary, 0, None)
