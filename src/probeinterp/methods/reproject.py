@@ -76,9 +76,8 @@ def _field(name: str, doc: str):
 
 class Warp:
     """One query's reprojection: per-probe warped radiance and visibility, and the blended map, as numpy
-    arrays (h, w, ...) at the query's resolution, the probe axis first. Dr.Jit computes each when it is first
-    read: a method's `run` reads only `result`; `evaluate` computes them all in one kernel (they share the
-    visibility terms) before several are read."""
+    arrays (h, w, ...) at the query's resolution, the probe axis first, read from the frozen warp's Dr.Jit
+    arrays when first asked for. A method's `run` has the warp compute the result alone (no other field)."""
 
     colours = _field("colours", "(k, h, w, 3) each probe's warped linear radiance: its nearest fragment's "
                                  "(splats in front of its mesh: their share over it), 0 where it covers nothing.")
@@ -133,7 +132,11 @@ class ProbeGeometry:
         # millimetres a kilometre away
         self.origin = self.positions.mean(axis=0)
         self._views: list[ProbeView] | None = None
-        self._splats: Splats | None = None
+        self._arrays: ProbeArrays | None = None
+        # the warp's kernels after the casts, recorded once per layout of their inputs (a few in all: the
+        # probe count, which probes are cast, array alignments) and replayed without re-tracing: one a
+        # geometry, whose map size its kernels hold as literals
+        self.frozen_warp = None
         self._triangles: dict[int, np.ndarray] = {}
 
     def triangles(self, k: int) -> np.ndarray:
@@ -147,17 +150,17 @@ class ProbeGeometry:
         return self._triangles[k]
 
     def view(self, k: int) -> "ProbeView":
-        """Probe k's mesh and BVH (every probe's built at once, with the splats, so that no query pays for one)."""
+        """Probe k's mesh and BVH (every probe's built at once, with their arrays, so that no query pays for one)."""
         if self._views is None:
             self._views = [ProbeView(self, k) for k in range(len(self.positions))]
-            self._splats = Splats(self, self._views)
+            self._arrays = ProbeArrays(self, self._views)
         return self._views[k]
 
     @property
-    def splats(self) -> "Splats":
-        """Every probe's point splats."""
+    def probe_arrays(self) -> "ProbeArrays":
+        """Every probe's Dr.Jit arrays, one set (ProbeArrays)."""
         self.view(0)
-        return self._splats
+        return self._arrays
 
     def cast(self, k: int, query) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
@@ -189,96 +192,132 @@ class ProbeView:
         self.caster.cast(geometry.relative(geometry.positions[k]))  # compiles the probe's kernel
 
 
-class Splats:
-    """Every probe's point splats in one set of arrays (ProbeView.splat_pixels), spread over the query's pixels
-    for all the probes of a simplex at once: one projection and one accumulation kernel for them all, into
-    one buffer of probes x pixels. Splats lie SPLAT_STEPS pixel angles behind their point."""
+class ProbeArrays:
+    """Every probe's Dr.Jit arrays in one set a geometry, what the warp reads after the casts: the meshes'
+    index buffers one after another, the maps, the sky masks and the point splats (ProbeView.splat_pixels),
+    each probe's at an offset. One layout for every simplex, so the frozen warp records its kernels a few
+    times in all, not once a simplex."""
 
     def __init__(self, geometry: ProbeGeometry, views: list[ProbeView]):
         self.mi, self.dr = mi, dr = mitsuba()
-        self.height, self.width = geometry.height, geometry.width
-        self.counts = [len(view.splat_pixels) for view in views]
-        self.starts = np.concatenate([[0], np.cumsum(self.counts)])
+        pixels = geometry.height * geometry.width
+        faces = [view.caster.faces.numpy() for view in views]
+        self.face_starts = np.concatenate([[0], np.cumsum([len(f) for f in faces])]).astype(np.int64)
+        self.pixel_starts = np.arange(len(views), dtype=np.int64) * pixels
+        self.splat_counts = [len(view.splat_pixels) for view in views]
+        self.splat_starts = np.concatenate([[0], np.cumsum(self.splat_counts)])
         points = [geometry.points[k][view.splat_pixels] - geometry.origin for k, view in enumerate(views)]
         colours = [geometry.colours[k][view.splat_pixels] for k, view in enumerate(views)]
-        self.points = _vectors(mi, np.concatenate(points), mi.Point3f)
-        self.colours = _vectors(mi, np.concatenate(colours), mi.Color3f)
-        dr.eval(self.points, self.colours)
-        self._simplices: dict[tuple[int, ...], tuple] = {}
+        # each ends in one unused entry: a frozen function cannot take an empty array (no triangle or no splat)
+        self.values = {"faces": mi.UInt32(np.concatenate(faces + [np.zeros(3)]).astype(np.uint32)),
+                       "maps": _vectors(mi, geometry.colours.reshape(-1, 3), mi.Color3f),
+                       "sky": mi.Bool(~geometry.valid.reshape(-1)),
+                       "slot": views[0].caster.cast_slot,  # every probe casts in the same order
+                       "splat_points": _vectors(mi, np.concatenate(points + [np.zeros((1, 3))]), mi.Point3f),
+                       "splat_colours": _vectors(mi, np.concatenate(colours + [np.zeros((1, 3))]), mi.Color3f)}
+        dr.eval(*self.values.values())
+        self._simplices: dict[tuple[int, ...], dict] = {}
 
-    def _lanes(self, probes: tuple[int, ...]) -> tuple:
-        """(splat indices, the first buffer pixel of each splat's probe, count) of a simplex's probes' splats,
-        made once a simplex."""
+    def lanes(self, probes) -> dict:
+        """A simplex's probes' splats: their indices, the first buffer pixel of each one's probe (probe slot x
+        pixels) and one lane a splat corner (4 a splat), made once a simplex."""
+        probes = tuple(int(k) for k in probes)
         if probes not in self._simplices:
-            mi, pixels = self.mi, self.height * self.width
-            splats = np.concatenate([np.arange(self.starts[k], self.starts[k + 1]) for k in probes])
-            base = np.repeat(np.arange(len(probes)) * pixels, [self.counts[k] for k in probes])
-            lanes = (mi.UInt32(splats.astype(np.uint32)), mi.UInt32(base.astype(np.uint32)), len(splats))
-            self.dr.eval(*lanes[:2])
+            mi, pixels = self.mi, int(self.pixel_starts[1]) if len(self.pixel_starts) > 1 else 0
+            splats = np.concatenate([np.arange(self.splat_starts[k], self.splat_starts[k + 1]) for k in probes])
+            base = np.repeat(np.arange(len(probes)) * pixels, [self.splat_counts[k] for k in probes])
+            lanes = {"splat": _owned(mi.UInt32, splats), "base": _owned(mi.UInt32, base),
+                     "corner": self.dr.arange(mi.UInt32, 4 * len(splats))}
+            self.dr.eval(*lanes.values())
             self._simplices[probes] = lanes
         return self._simplices[probes]
 
-    def spread(self, probes, query) -> list[tuple | None]:
-        """Each probe's (alpha, depth, colour) Dr.Jit arrays over the query's pixels (None for a probe without
-        splats), unevaluated but for the scatters: the share of each pixel its splats cover (0-1), their
-        depth and colour. `query` is an opaque Point3f relative to the geometry's origin.
+    def offsets(self, k: int) -> dict:
+        """Probe k's offsets into the arrays, as opaque Dr.Jit scalars (not literals: one kernel for all)."""
+        return {"face": self.dr.opaque(self.mi.UInt32, int(self.face_starts[k])),
+                "pixel": self.dr.opaque(self.mi.UInt32, int(self.pixel_starts[k]))}
 
-        A splat is spread over the four pixels around where it lands (smoothstep-bilinear weights), so a
-        pixel's splat coverage is the sum (at most 1) of the weights of the splats on its nearest splatted
-        surface (within AGREE_STEPS pixel angles of the nearest), and it changes continuously as the query
-        moves: a splat landing in one pixel alone would hop from pixel to pixel, a flicker of the splats' whole
-        contrast."""
-        mi, dr = self.mi, self.dr
-        probes = tuple(int(k) for k in probes)
-        splat, base, count = self._lanes(probes)
-        if not count:
-            return [None] * len(probes)
-        offset = dr.gather(mi.Point3f, self.points, splat) - query
-        distance = dr.norm(offset)
-        safe = dr.select(distance > 0, distance, 1)
-        # the splat's position in pixel units, relative to the pixel centres (at half-integers)
-        row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (self.height / math.pi) - 0.5
-        col = (math.pi - dr.atan2(offset.x, offset.z)) * (self.width / (2 * math.pi)) - 0.5
-        behind = distance * (1 + SPLAT_STEPS * math.pi / self.height)
-        dr.eval(row, col, behind)  # the projection once a splat: its trigonometry is the cost
-        # one lane per splat and pixel around it, four a splat: the corner's row and column offsets (0 or 1)
-        lane = dr.arange(mi.UInt32, 4 * count)
-        corner_splat, corner = lane >> 2, lane & 3
-        corner_row, corner_col = corner >= 2, (corner & 1) == 1
-        row, col, behind = (dr.gather(mi.Float, value, corner_splat) for value in (row, col, behind))
-        row0, col0 = dr.floor(row), dr.floor(col)
-        # smoothstep, not linear, weights: still a partition of unity, continuous, but a splat near a pixel
-        # centre stays in that pixel (held-out MSE as the single-pixel splats' in every scene, 1 % higher
-        # with linear weights in corridor)
-        fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (row - row0, col - col0))
-        weight = (dr.select(corner_row, fraction_row, 1 - fraction_row)
-                  * dr.select(corner_col, fraction_col, 1 - fraction_col))
-        r = dr.clip(mi.Int32(row0) + dr.select(corner_row, 1, 0), 0, self.height - 1)  # the poles keep it
-        c = mi.Int32(col0) + dr.select(corner_col, 1, 0)
-        c = dr.select(c < 0, c + self.width, dr.select(c >= self.width, c - self.width, c))
-        pixel, lands = dr.gather(mi.UInt32, base, corner_splat) + mi.UInt32(r * self.width + c), weight > 0
-        pixels = self.height * self.width
-        size = len(probes) * pixels
-        atomic = dr.ReduceMode.Direct  # plain atomics: the default copies the pixel buffers once a thread
-        depth = dr.full(mi.Float, math.inf, size)
-        dr.scatter_reduce(dr.ReduceOp.Min, depth, behind, pixel, lands, mode=atomic)
-        dr.eval(depth)
-        agree = 1 + AGREE_STEPS * math.pi / self.height
-        on_front = lands & (behind <= dr.gather(mi.Float, depth, pixel) * agree)
-        colour = dr.gather(mi.Color3f, self.colours, dr.gather(mi.UInt32, splat, corner_splat))
-        weight_sum, colour_sum = dr.zeros(mi.Float, size), dr.zeros(mi.Color3f, size)
-        dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front, mode=atomic)
-        dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, colour * weight, pixel, on_front, mode=atomic)
-        dr.eval(weight_sum, colour_sum)
-        index = dr.arange(mi.UInt32, pixels)
-        layers = []
-        for i, k in enumerate(probes):
-            at = index + i * pixels
-            total = dr.gather(mi.Float, weight_sum, at)
-            layers.append((dr.minimum(total, 1), dr.gather(mi.Float, depth, at),
-                           dr.gather(mi.Color3f, colour_sum, at) / dr.maximum(total, 1e-30))
-                          if self.counts[k] else None)
-        return layers
+
+def shade(hit, slot, faces, maps, sky, offsets: dict | None = None) -> tuple:
+    """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays in pixel order, unevaluated, of one probe's
+    preliminary hits (t, triangle, u, v) in cast order (`slot`: where each pixel's ray is in it; None: the
+    probe has no mesh): where a ray hits the mesh, the distance and the corners' colours blended; where it
+    misses and the probe saw sky in that direction, the sky's colour at infinity; elsewhere not covered.
+    `faces`, `maps` and `sky` hold the probe's index buffer, map and sky mask at `offsets` (ProbeArrays), or
+    alone."""
+    mi, dr = mitsuba()
+    face0, pixel0 = (offsets["face"], offsets["pixel"]) if offsets else (0, 0)
+    index = dr.arange(mi.UInt32, dr.width(slot)) + pixel0
+    saw_sky = dr.gather(mi.Bool, sky, index)
+    sky_colour = dr.select(saw_sky, dr.gather(mi.Color3f, maps, index), 0)
+    if hit is None:
+        return saw_sky, dr.full(mi.Float, math.inf, dr.width(slot)), sky_colour
+    t, prim, u, v = (dr.gather(type(value), value, slot) for value in hit)  # back to pixel order
+    valid = t < math.inf  # +inf where the ray missed
+    corners = [dr.gather(mi.UInt32, faces, face0 + prim * 3 + c, valid) for c in range(3)]
+    blended = sum((dr.gather(mi.Color3f, maps, pixel0 + corner, valid) * weight
+                   for corner, weight in zip(corners, (1 - u - v, u, v))), mi.Color3f(0))
+    return valid | saw_sky, t, dr.select(valid, blended, sky_colour)
+
+
+def spread_splats(arrays: dict, lanes: dict, query, probes: int, height: int, width: int) -> list[tuple | None]:
+    """Each of a simplex's `probes` probes' (alpha, depth, colour) Dr.Jit arrays over the query's pixels,
+    unevaluated but for the scatters: the share of each pixel its point splats cover (0-1), their depth and
+    colour, for all the probes at once (one projection and one accumulation kernel, into one buffer of
+    probes x pixels). `arrays` and `lanes` are ProbeArrays.values and .lanes; `query` is an opaque Point3f
+    relative to the geometry's origin. Splats lie SPLAT_STEPS pixel angles behind their point.
+
+    A splat is spread over the four pixels around where it lands (smoothstep-bilinear weights), so a
+    pixel's splat coverage is the sum (at most 1) of the weights of the splats on its nearest splatted
+    surface (within AGREE_STEPS pixel angles of the nearest), and it changes continuously as the query
+    moves: a splat landing in one pixel alone would hop from pixel to pixel, a flicker of the splats' whole
+    contrast."""
+    mi, dr = mitsuba()
+    splat = lanes["splat"]
+    offset = dr.gather(mi.Point3f, arrays["splat_points"], splat) - query
+    distance = dr.norm(offset)
+    safe = dr.select(distance > 0, distance, 1)
+    # the splat's position in pixel units, relative to the pixel centres (at half-integers)
+    row = dr.acos(dr.clip(offset.y / safe, -1, 1)) * (height / math.pi) - 0.5
+    col = (math.pi - dr.atan2(offset.x, offset.z)) * (width / (2 * math.pi)) - 0.5
+    behind = distance * (1 + SPLAT_STEPS * math.pi / height)
+    dr.eval(row, col, behind)  # the projection once a splat: its trigonometry is the cost
+    # one lane per splat and pixel around it, four a splat: the corner's row and column offsets (0 or 1)
+    corner_splat, corner = lanes["corner"] >> 2, lanes["corner"] & 3
+    corner_row, corner_col = corner >= 2, (corner & 1) == 1
+    row, col, behind = (dr.gather(mi.Float, value, corner_splat) for value in (row, col, behind))
+    row0, col0 = dr.floor(row), dr.floor(col)
+    # smoothstep, not linear, weights: still a partition of unity, continuous, but a splat near a pixel
+    # centre stays in that pixel (held-out MSE as the single-pixel splats' in every scene, 1 % higher
+    # with linear weights in corridor)
+    fraction_row, fraction_col = (f * f * (3 - 2 * f) for f in (row - row0, col - col0))
+    weight = (dr.select(corner_row, fraction_row, 1 - fraction_row)
+              * dr.select(corner_col, fraction_col, 1 - fraction_col))
+    r = dr.clip(mi.Int32(row0) + dr.select(corner_row, 1, 0), 0, height - 1)  # the poles keep it
+    c = mi.Int32(col0) + dr.select(corner_col, 1, 0)
+    c = dr.select(c < 0, c + width, dr.select(c >= width, c - width, c))
+    pixel = dr.gather(mi.UInt32, lanes["base"], corner_splat) + mi.UInt32(r * width + c)
+    lands = weight > 0
+    pixels = height * width
+    atomic = dr.ReduceMode.Direct  # plain atomics: the default copies the pixel buffers once a thread
+    depth = dr.full(mi.Float, math.inf, probes * pixels)
+    dr.scatter_reduce(dr.ReduceOp.Min, depth, behind, pixel, lands, mode=atomic)
+    dr.eval(depth)
+    agree = 1 + AGREE_STEPS * math.pi / height
+    on_front = lands & (behind <= dr.gather(mi.Float, depth, pixel) * agree)
+    colour = dr.gather(mi.Color3f, arrays["splat_colours"], dr.gather(mi.UInt32, splat, corner_splat))
+    weight_sum, colour_sum = dr.zeros(mi.Float, probes * pixels), dr.zeros(mi.Color3f, probes * pixels)
+    dr.scatter_reduce(dr.ReduceOp.Add, weight_sum, weight, pixel, on_front, mode=atomic)
+    dr.scatter_reduce(dr.ReduceOp.Add, colour_sum, colour * weight, pixel, on_front, mode=atomic)
+    dr.eval(weight_sum, colour_sum)
+    index = dr.arange(mi.UInt32, pixels)
+    layers = []
+    for i in range(probes):
+        at = index + i * pixels
+        total = dr.gather(mi.Float, weight_sum, at)
+        layers.append((dr.minimum(total, 1), dr.gather(mi.Float, depth, at),
+                       dr.gather(mi.Color3f, colour_sum, at) / dr.maximum(total, 1e-30)))
+    return layers
 
 
 def nearest_fragment(mesh: tuple, splats: tuple | None) -> tuple:
@@ -306,6 +345,13 @@ def nearest_fragment(mesh: tuple, splats: tuple | None) -> tuple:
     return coverage, depth, colour
 
 
+def _owned(kind, array: np.ndarray):
+    """A Dr.Jit array of `kind` holding a copy of `array` in its own memory, not mapped from numpy's: the frozen
+    warp records its kernels again whenever an input's alignment changes, and numpy's buffers have any."""
+    _, dr = mitsuba()
+    return kind(np.asarray(array)) + dr.opaque(kind, 0)
+
+
 def _vectors(mi, array: np.ndarray, kind):
     """A Dr.Jit 3-vector array (Point3f, Color3f, ...) of a numpy array (n, 3), as float32."""
     columns = np.ascontiguousarray(np.asarray(array, dtype=np.float32).T)
@@ -314,8 +360,8 @@ def _vectors(mi, array: np.ndarray, kind):
 
 class MeshCaster:
     """One probe's triangle mesh in a Mitsuba scene of its own (its BVH), ray cast from any origin through a
-    fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path)
-    and the corner colours' blend, in one Dr.Jit kernel a probe, compiled once."""
+    fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path),
+    one Dr.Jit kernel a probe, compiled once, then shaded (`shade`)."""
 
     def __init__(self, vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, sky: np.ndarray,
                  directions: np.ndarray, order: np.ndarray | None = None):
@@ -331,42 +377,30 @@ class MeshCaster:
             self.faces = mi.traverse(mesh)["faces"]  # the mesh's own index buffer, for the colour gather
         self.map = _vectors(mi, colours, mi.Color3f)  # the probe's own map
         self.sky = mi.Bool(np.asarray(sky, dtype=bool))
-        self.sky_colour = dr.select(self.sky, self.map, 0)  # the map where the probe saw sky, else 0
         order = np.arange(len(directions)) if order is None else np.asarray(order)
         self.cast_directions = _vectors(mi, directions[order], mi.Vector3f)
         self.cast_slot = mi.UInt32(np.argsort(order))  # where each pixel's ray is in the cast order
-        dr.eval(self.faces, self.map, self.sky, self.sky_colour, self.cast_directions, self.cast_slot)
-        self.count = len(directions)
+        dr.eval(self.faces, self.map, self.sky, self.cast_directions, self.cast_slot)
+
+    def trace(self, origin) -> tuple | None:
+        """(t, triangle, u, v) Dr.Jit arrays, evaluated, in cast order: the first hits of the rays from `origin`
+        (x, y, z or an opaque Point3f) on the mesh (t = +inf where a ray misses); None without a mesh."""
+        if self.scene is None:
+            return None
+        mi, dr = self.mi, self.dr
+        # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
+        origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
+        # coherent: the rays share an origin and go out tile by tile, so Embree traverses them as packets
+        # (a third less time a cast at 512 x 256 than incoherent rays)
+        hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.cast_directions), coherent=True)
+        dr.eval(hit.t, hit.prim_index, hit.prim_uv)  # the cast alone: shading gathers from it
+        return hit.t, hit.prim_index, hit.prim_uv.x, hit.prim_uv.y
 
     def cast(self, origin) -> tuple:
-        """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays, evaluated, of the rays from `origin` (x, y, z
-        or an opaque Point3f): where a ray hits the mesh, the distance and the corners' colours blended; where
-        it misses and the probe saw sky in that direction, the sky's colour at infinity; elsewhere not covered."""
-        mi, dr = self.mi, self.dr
-        if self.scene is None:
-            # copies, not the caster's own arrays: the splats scatter into what cast returns
-            depth = dr.opaque(mi.Float, math.inf, self.count)
-            colour, covered = mi.Color3f(self.sky_colour), mi.Bool(self.sky)
-        else:
-            # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
-            origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
-            # coherent: the rays share an origin and go out tile by tile, so Embree traverses them as packets
-            # (a third less time a cast at 512 x 256 than incoherent rays)
-            hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.cast_directions), coherent=True)
-            dr.eval(hit.t, hit.prim_index, hit.prim_uv)  # the cast, one kernel (a gather would evaluate each alone)
-            # back to pixel order
-            t, prim, u, v = (dr.gather(kind, value, self.cast_slot) for kind, value in
-                             ((mi.Float, hit.t), (mi.UInt32, hit.prim_index), (mi.Float, hit.prim_uv.x),
-                              (mi.Float, hit.prim_uv.y)))
-            valid = t < math.inf
-            corners = [dr.gather(mi.UInt32, self.faces, prim * 3 + c, valid) for c in range(3)]
-            blended = sum((dr.gather(mi.Color3f, self.map, corner, valid) * weight
-                           for corner, weight in zip(corners, (1 - u - v, u, v))), mi.Color3f(0))
-            depth = t  # +inf where the ray missed
-            colour = dr.select(valid, blended, self.sky_colour)
-            covered = valid | self.sky
-        dr.eval(covered, depth, colour)
-        return covered, depth, colour
+        """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays, evaluated: `shade` of the rays from `origin`."""
+        shaded = shade(self.trace(origin), self.cast_slot, self.faces, self.map, self.sky)
+        self.dr.eval(*shaded)
+        return shaded
 
 
 def tile_order(height: int, width: int, tile: int = RAY_TILE) -> np.ndarray:
@@ -417,30 +451,51 @@ def mesh_triangles(origin: np.ndarray, points: np.ndarray, depth: np.ndarray, no
     return triangles[continuous | predicted_by_plane]
 
 
-def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position) -> Warp:
+def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, position, everything: bool = True) -> Warp:
     """Reproject probes (indices into `geometry`, with their blend weights, >= 0 and summing to 1) to
     `position` (x, y, z); what no probe covers of a pixel (a hole, or the part of a pixel the splats leave
     open) is filled from the probes' plain blend with the same weights. The query map has the probes' size.
-    A probe of weight 0 contributes nothing, so it is not cast. Every step after each probe's cast and splats
-    is one Dr.Jit kernel; the query and the weights are opaque inputs, not literals, so new queries and
-    simplices run the kernels already compiled (Dr.Jit compiles a variant per probe count and per pattern of
-    aligned inputs, a few in all)."""
+    A probe of weight 0 contributes nothing, so it is not cast. After each probe's cast, the warp's kernels
+    (blend_casts) run frozen: recorded once per layout of their inputs and replayed, not traced again; the
+    query and the weights are opaque inputs, not literals, so new queries and simplices run the kernels
+    already compiled. `everything`: every Warp field, or the result alone (what a prediction reads)."""
     mi, dr = mitsuba()
-    height, width = geometry.height, geometry.width
-    pixels = height * width
     query = dr.opaque(mi.Point3f, geometry.relative(position))
-    weight = [dr.opaque(mi.Float, float(w)) for w in weights]
+    arrays = geometry.probe_arrays
+    hits = [geometry.view(int(k)).caster.trace(query) if w > 0 else SKIPPED for k, w in zip(probes, weights)]
+    lanes = arrays.lanes(probes)
+    if geometry.frozen_warp is None:
+        geometry.frozen_warp = dr.freeze(blend_casts)
+    values = geometry.frozen_warp(arrays.values, hits, [arrays.offsets(int(k)) for k in probes],
+                                  lanes if dr.width(lanes["splat"]) else None, query,
+                                  [dr.opaque(mi.Float, float(w)) for w in weights],
+                                  geometry.height, geometry.width, everything)
+    return Warp(geometry.height, geometry.width, values)
+
+
+SKIPPED = "skipped"  # a probe of weight 0's place among the casts: not cast
+
+
+def blend_casts(arrays: dict, hits: list, offsets: list, lanes: dict | None, query, weights: list, height: int,
+                width: int, everything: bool) -> dict:
+    """Warp's values from the probes' casts (MeshCaster.trace, None without a mesh, SKIPPED for a probe of
+    weight 0), their `offsets` into ProbeArrays' `arrays` and their splats' `lanes` (None: no splats): a pure
+    function of Dr.Jit arrays, so that dr.freeze can record it."""
+    mi, dr = mitsuba()
+    pixels = height * width
     # probe j hides what probe i covers of a pixel when j's surface is nearer by more than AGREE_STEPS pixel
     # angles, and hides what i leaves open (filled from the plain blend) wherever j covers; in both, by the
     # share of the pixel j covers times j's confidence: its weight, faded below OCCLUSION_FADE
-    confidence = [dr.minimum(w / OCCLUSION_FADE, 1) for w in weight]
-    casters = [geometry.view(int(k)).caster for k in probes]
-    maps = [caster.map for caster in casters]
-    meshes = [caster.cast(query) if w > 0 else None for caster, w in zip(casters, weights)]
-    views = [nearest_fragment(mesh, splats) if mesh is not None else
-             (dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels))
-             for mesh, splats in zip(meshes, geometry.splats.spread(probes, query))]
-    plain = sum((w * m for w, m in zip(weight, maps)), mi.Color3f(0))
+    confidence = [dr.minimum(w / OCCLUSION_FADE, 1) for w in weights]
+    layers = (spread_splats(arrays, lanes, query, len(hits), height, width) if lanes is not None
+              else [None] * len(hits))
+    nothing = dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)
+    views = [nothing if hit is SKIPPED else
+             nearest_fragment(shade(hit, arrays["slot"], arrays["faces"], arrays["maps"], arrays["sky"], at), layer)
+             for hit, at, layer in zip(hits, offsets, layers)]
+    index = dr.arange(mi.UInt32, pixels)
+    maps = [dr.gather(mi.Color3f, arrays["maps"], index + at["pixel"]) for at in offsets]
+    plain = sum((w * m for w, m in zip(weights, maps)), mi.Color3f(0))
     agree = 1 + AGREE_STEPS * math.pi / height
     visibility, open_visibility = [], []
     for i, (_, depth_i, _) in enumerate(views):
@@ -452,18 +507,20 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
                 open_visible *= 1 - strength
         visibility.append(visible)
         open_visibility.append(open_visible)
-    covered_shares = [w * c * v for w, (c, _, _), v in zip(weight, views, visibility)]
-    open_shares = [w * (1 - c) * v for w, (c, _, _), v in zip(weight, views, open_visibility)]
+    covered_shares = [w * c * v for w, (c, _, _), v in zip(weights, views, visibility)]
+    open_shares = [w * (1 - c) * v for w, (c, _, _), v in zip(weights, views, open_visibility)]
     blended = (sum((share * colour for share, (_, _, colour) in zip(covered_shares, views)), mi.Color3f(0))
                + sum(open_shares, mi.Float(0)) * plain)
     result = blended / dr.maximum(sum(covered_shares + open_shares, mi.Float(0)), 1e-30)
+    if not everything:
+        return {"result": dr.ravel(result)}  # interleaved r g b in the blend's kernel: read with no kernel of its own
     near = mi.Float(math.inf)
     for share, (_, depth, _) in zip(covered_shares, views):
         near = dr.minimum(near, dr.select(share > 0, depth, math.inf))
     hole = functools.reduce(operator.and_, (coverage == 0 for coverage, _, _ in views))
-    return Warp(height, width, {"colours": [colour for _, _, colour in views],
-                                "visibility": [c * v for v, (c, _, _) in zip(visibility, views)],
-                                "depth": near, "hole": hole, "plain": plain, "result": result})
+    return {"colours": [colour for _, _, colour in views],
+            "visibility": [c * v for v, (c, _, _) in zip(visibility, views)],
+            "depth": near, "hole": hole, "plain": plain, "result": result}
 
 
 class Reprojection(HdrMethod):
@@ -505,7 +562,8 @@ class Reprojection(HdrMethod):
         return warp(self.geometry, probes, weights, position)
 
     def run(self, prepared) -> np.ndarray:
-        return self.warp(prepared).result
+        probes, weights, position = prepared
+        return warp(self.geometry, probes, weights, position, everything=False).result
 
 
 def blend_weights(idw: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
