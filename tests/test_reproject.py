@@ -291,6 +291,25 @@ def test_once_warmed_the_warp_compiles_no_kernel_for_new_queries():
     assert len(kernels) >= 100 and sum(not k["cache_hit"] for k in kernels) <= 1
 
 
+def test_the_frozen_warp_is_recorded_once_per_pattern_of_probes_cast():
+    """The warp's kernels after the casts are replayed, not traced again: recorded once per pattern of probes
+    cast (a probe of weight 0 is not), whichever triangle and query, so a second pass records nothing."""
+    probes = np.array([[-3.0, 1.5, 2.0], [0.0, 1.5, -2.0], [0.0, 1.5, 2.5], [3.0, 1.5, 0.0]])
+    triangulation = Triangulation(["a", "b", "c", "d"], probes[:, [0, 2]], np.array([[0, 1, 2], [1, 3, 2]]))
+    method = Reprojection(geometry_of([ROOM], probes, height=16), triangulation)
+    rng = np.random.default_rng(1)
+    queries = np.c_[rng.uniform(-2, 2, 30), rng.uniform(1.0, 1.4, 30), rng.uniform(-1, 2, 30)]
+    prepared = [method.prepare(q) for q in queries]
+    assert {tuple(p[0]) for p in prepared} == {(0, 1, 2), (1, 3, 2)}
+    for p in prepared:
+        method.run(p)
+    recordings = method.geometry.frozen_warp.n_recordings
+    assert recordings <= len({tuple(p[1] > 0) for p in prepared})
+    for p in prepared:
+        method.run(p)
+    assert method.geometry.frozen_warp.n_recordings == recordings
+
+
 def test_exported_probe_meshes_render_in_mitsuba_as_the_warp_sees_them(tmp_path):
     from probeinterp.engine.meshes import check_probe_meshes, export_probe_meshes
 
