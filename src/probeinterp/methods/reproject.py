@@ -195,17 +195,16 @@ class ProbeView:
 class ProbeArrays:
     """Every probe's Dr.Jit arrays in one set a geometry, what the warp reads after the casts: the meshes'
     index buffers one after another, the maps, the sky masks and the point splats (ProbeView.splat_pixels),
-    each probe's at an offset. One layout for every simplex, so the frozen warp records its kernels a few
-    times in all, not once a simplex."""
+    each probe's at an offset. One layout for every simplex, so the frozen warp records its kernels once per
+    pattern of probes cast, not once a simplex."""
 
     def __init__(self, geometry: ProbeGeometry, views: list[ProbeView]):
         self.mi, self.dr = mi, dr = mitsuba()
-        pixels = geometry.height * geometry.width
+        self.pixels = pixels = geometry.height * geometry.width
         faces = [view.caster.faces.numpy() for view in views]
-        self.face_starts = np.concatenate([[0], np.cumsum([len(f) for f in faces])]).astype(np.int64)
-        self.pixel_starts = np.arange(len(views), dtype=np.int64) * pixels
+        face_starts = np.cumsum([0] + [len(f) for f in faces])
         self.splat_counts = [len(view.splat_pixels) for view in views]
-        self.splat_starts = np.concatenate([[0], np.cumsum(self.splat_counts)])
+        self.splat_starts = np.cumsum([0] + self.splat_counts)
         points = [geometry.points[k][view.splat_pixels] - geometry.origin for k, view in enumerate(views)]
         colours = [geometry.colours[k][view.splat_pixels] for k, view in enumerate(views)]
         # each ends in one unused entry: a frozen function cannot take an empty array (no triangle or no splat)
@@ -215,27 +214,27 @@ class ProbeArrays:
                        "slot": views[0].caster.cast_slot,  # every probe casts in the same order
                        "splat_points": _vectors(mi, np.concatenate(points + [np.zeros((1, 3))]), mi.Point3f),
                        "splat_colours": _vectors(mi, np.concatenate(colours + [np.zeros((1, 3))]), mi.Color3f)}
-        dr.eval(*self.values.values())
-        self._simplices: dict[tuple[int, ...], dict] = {}
+        # each probe's offsets into them, opaque scalars (not literals: one kernel for every probe)
+        self.offsets = [{"face": dr.opaque(mi.UInt32, int(face)), "pixel": dr.opaque(mi.UInt32, k * pixels)}
+                        for k, face in enumerate(face_starts[:-1])]
+        dr.eval(*self.values.values(), *(value for offset in self.offsets for value in offset.values()))
+        self._simplices: dict[tuple[int, ...], dict | None] = {}
 
-    def lanes(self, probes) -> dict:
-        """A simplex's probes' splats: their indices, the first buffer pixel of each one's probe (probe slot x
-        pixels) and one lane a splat corner (4 a splat), made once a simplex."""
+    def lanes(self, probes) -> dict | None:
+        """A simplex's probes' splats (None without any): their indices, the first buffer pixel of each one's
+        probe (its place in the simplex x pixels) and one lane a splat corner (4 a splat), made once a simplex."""
         probes = tuple(int(k) for k in probes)
         if probes not in self._simplices:
-            mi, pixels = self.mi, int(self.pixel_starts[1]) if len(self.pixel_starts) > 1 else 0
+            mi, dr = self.mi, self.dr
             splats = np.concatenate([np.arange(self.splat_starts[k], self.splat_starts[k + 1]) for k in probes])
-            base = np.repeat(np.arange(len(probes)) * pixels, [self.splat_counts[k] for k in probes])
-            lanes = {"splat": _owned(mi.UInt32, splats), "base": _owned(mi.UInt32, base),
-                     "corner": self.dr.arange(mi.UInt32, 4 * len(splats))}
-            self.dr.eval(*lanes.values())
+            base = np.repeat(np.arange(len(probes)) * self.pixels, [self.splat_counts[k] for k in probes])
+            lanes = None
+            if len(splats):
+                lanes = {"splat": _owned(mi.UInt32, splats), "base": _owned(mi.UInt32, base),
+                         "corner": dr.arange(mi.UInt32, 4 * len(splats))}
+                dr.eval(*lanes.values())
             self._simplices[probes] = lanes
         return self._simplices[probes]
-
-    def offsets(self, k: int) -> dict:
-        """Probe k's offsets into the arrays, as opaque Dr.Jit scalars (not literals: one kernel for all)."""
-        return {"face": self.dr.opaque(self.mi.UInt32, int(self.face_starts[k])),
-                "pixel": self.dr.opaque(self.mi.UInt32, int(self.pixel_starts[k]))}
 
 
 def shade(hit, slot, faces, maps, sky, offsets: dict | None = None) -> tuple:
@@ -463,12 +462,10 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     query = dr.opaque(mi.Point3f, geometry.relative(position))
     arrays = geometry.probe_arrays
     hits = [geometry.view(int(k)).caster.trace(query) if w > 0 else SKIPPED for k, w in zip(probes, weights)]
-    lanes = arrays.lanes(probes)
     if geometry.frozen_warp is None:
         geometry.frozen_warp = dr.freeze(blend_casts)
-    values = geometry.frozen_warp(arrays.values, hits, [arrays.offsets(int(k)) for k in probes],
-                                  lanes if dr.width(lanes["splat"]) else None, query,
-                                  [dr.opaque(mi.Float, float(w)) for w in weights],
+    values = geometry.frozen_warp(arrays.values, hits, [arrays.offsets[int(k)] for k in probes],
+                                  arrays.lanes(probes), query, [dr.opaque(mi.Float, float(w)) for w in weights],
                                   geometry.height, geometry.width, everything)
     return Warp(geometry.height, geometry.width, values)
 
