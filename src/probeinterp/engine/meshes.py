@@ -54,8 +54,9 @@ def blend_rule(geometry: ProbeGeometry) -> dict:
                      "nearest surface per pixel (depth d_i, "
                      "interpolated vertex colour c_i, coverage a_i = 1); the surface pixels that are not inner "
                      "vertices of the mesh (in fewer than 6 triangles: its border, and one-pixel-wide objects "
-                     f"in none) are also drawn as points {SPLAT_STEPS} pixel angles behind their distance, each spread over the 4 pixels "
-                     "around it by smoothstep-bilinear weights: a pixel's splat coverage is min(1, the sum of "
+                     f"in none) are also drawn as points {SPLAT_STEPS} pixel angles behind their distance, "
+                     "each spread over the 4 pixels around it by smoothstep-bilinear weights: a pixel's splat "
+                     "coverage is min(1, the sum of "
                      f"the weights of the points within {AGREE_STEPS} pixel angles of its nearest point), its "
                      "colour their weighted mean, drawn over the mesh where nearer; where the probe saw sky "
                      "(no vertex) its own map's colour is at infinity",

@@ -133,9 +133,9 @@ class ProbeGeometry:
         self.origin = self.positions.mean(axis=0)
         self._views: list[ProbeView] | None = None
         self._arrays: ProbeArrays | None = None
-        # the warp's kernels after the casts, recorded once per layout of their inputs (a few in all: the
-        # probe count, which probes are cast, array alignments) and replayed without re-tracing: one a
-        # geometry, whose map size its kernels hold as literals
+        # the warp's kernels after the casts (blend_casts), recorded once per layout of their inputs (which
+        # probes are cast, whether the simplex has splats) and replayed without tracing again: one a geometry,
+        # whose map size its kernels hold as literals
         self.frozen_warp = None
         self._triangles: dict[int, np.ndarray] = {}
 
@@ -163,8 +163,9 @@ class ProbeGeometry:
         return self._arrays
 
     def cast(self, k: int, query) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's pixel-centre rays on probe
-        k's mesh alone (MeshCaster.cast: first hits, or the probe's sky at infinity), as numpy arrays."""
+        """(covered (p,), radial depth (p,), radiance (p, 3)) of each of the query's rays (RAY_NUDGE off the
+        pixel centres) on probe k's mesh alone (MeshCaster.cast: first hits, or the probe's sky at infinity), as
+        numpy arrays."""
         _, dr = mitsuba()
         covered, depth, colour = self.view(k).caster.cast(self.relative(query))
         return covered.numpy(), depth.numpy(), dr.ravel(colour).numpy().reshape(-1, 3)
@@ -176,11 +177,11 @@ class ProbeGeometry:
 
 class ProbeView:
     """What probe k of a geometry shows from any query: its mesh's first hits (MeshCaster) and its sky, and
-    which of its surface pixels keep a point splat (Splats): those that are not inner vertices of its mesh
-    (fewer than six triangles), in no triangle (a column one pixel wide) or on the mesh's border, whose splats
-    fill the cracks a broken surface opens from other viewpoints. Inside the mesh a splat would always lie
-    behind it. (From the probe itself the mesh is a height field over the pixels' directions, so it shows
-    every vertex of its triangles.)"""
+    which of its surface pixels keep a point splat (ProbeArrays, spread_splats): those that are not inner
+    vertices of its mesh (fewer than six triangles), in no triangle (a column one pixel wide) or on the mesh's
+    border, whose splats fill the cracks a broken surface opens from other viewpoints. Inside the mesh a splat
+    would always lie behind it. (From the probe itself the mesh is a height field over the pixels' directions,
+    so it shows every vertex of its triangles.)"""
 
     def __init__(self, geometry: ProbeGeometry, k: int):
         triangles = geometry.triangles(k)
