@@ -91,11 +91,6 @@ class Warp:
     def __init__(self, height: int, width: int, values: dict):
         self.height, self.width, self._values = height, width, values
 
-    def evaluate(self) -> "Warp":
-        _, dr = mitsuba()
-        dr.eval(*(v for value in self._values.values() for v in (value if isinstance(value, list) else [value])))
-        return self
-
     def _read(self, value) -> np.ndarray:
         _, dr = mitsuba()
         flat = dr.ravel(value).numpy()  # Color3f: interleaved r g b per pixel
@@ -190,7 +185,7 @@ class ProbeView:
                                  geometry.cast_directions, geometry.ray_order)
         inside = np.bincount(triangles.reshape(-1), minlength=len(vertices)) == 6
         self.splat_pixels = np.flatnonzero(geometry.valid[k] & ~inside)
-        self.caster.cast(geometry.relative(geometry.positions[k]))  # compiles the probe's kernel
+        self.caster.trace(geometry.relative(geometry.positions[k]))  # compiles the cast kernel the warp runs
 
 
 class ProbeArrays:
@@ -260,7 +255,7 @@ def shade(hit, slot, faces, maps, sky, offsets: dict | None = None) -> tuple:
     return valid | saw_sky, t, dr.select(valid, blended, sky_colour)
 
 
-def spread_splats(arrays: dict, lanes: dict, query, probes: int, height: int, width: int) -> list[tuple | None]:
+def spread_splats(arrays: dict, lanes: dict, query, probes: int, height: int, width: int) -> list[tuple]:
     """Each of a simplex's `probes` probes' (alpha, depth, colour) Dr.Jit arrays over the query's pixels,
     unevaluated but for the scatters: the share of each pixel its point splats cover (0-1), their depth and
     colour, for all the probes at once (one projection and one accumulation kernel, into one buffer of
@@ -322,7 +317,7 @@ def spread_splats(arrays: dict, lanes: dict, query, probes: int, height: int, wi
 
 def nearest_fragment(mesh: tuple, splats: tuple | None) -> tuple:
     """(coverage, depth, colour) Dr.Jit arrays over the query's pixels of one probe: the share of each pixel it
-    covers (0-1) and its nearest fragment there, of its mesh (MeshCaster.cast) or its splats (Splats.spread).
+    covers (0-1) and its nearest fragment there, of its mesh (MeshCaster.cast) or its splats (spread_splats).
     A mesh hit or the probe's sky covers its pixel; splats in front of the mesh cover their share over it, in
     front of the probe's sky only their share."""
     mi, dr = mitsuba()
@@ -585,7 +580,6 @@ def features(warped: Warp, exposure: float, encoding: str) -> np.ndarray:
     def unit(hdr: np.ndarray) -> np.ndarray:
         return to_unit(encode(hdr, exposure, encoding), encoding)
 
-    warped.evaluate()
     maps = [unit(warped.result), unit(warped.plain)] + [unit(c) * v[None] for c, v in
                                                         zip(warped.colours, warped.visibility)]
     masks = [warped.visibility, warped.hole.astype(np.float32)[None], (1 / (1 + warped.depth))[None]]
