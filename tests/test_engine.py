@@ -17,11 +17,11 @@ from probeinterp.methods.registry import MODEL_REGISTRY
 
 @pytest.fixture(params=["dataset", "volume_dataset"])
 def trained(request, tmp_path):
-    """CNN1 and CNN2 trained briefly on a planar and on a volume fixture dataset (CNN1 on x, z or x, y, z;
-    CNN2 on a triangle's 3 or a tetrahedron's 4 probes): real weights, not random ones."""
+    """CNN1, CNN2 and cnn2_residual trained briefly on a planar and on a volume fixture dataset (CNN1 on x, z or
+    x, y, z; CNN2 on a triangle's 3 or a tetrahedron's 4 probes): real weights, not random ones."""
     dataset = request.getfixturevalue(request.param)
     folder = tmp_path / "models"
-    for model in ("cnn1", "cnn2"):
+    for model in ("cnn1", "cnn2", "cnn2_residual"):
         train(model, dataset, folder / f"{model}.pt", width=8, fc_out=64, batch_size=5, epochs=4, lr=2e-3,
               threads=1, progress=False)
     return folder
@@ -122,7 +122,7 @@ def test_pruned_variant_continues_from_the_snapshot_for_the_remaining_epochs(dat
               progress=False, snapshot_epoch=6, snapshot_path=tmp_path / "x_snap.pt")
 
 
-@pytest.mark.parametrize("model_name", ["cnn1", "cnn2"])
+@pytest.mark.parametrize("model_name", ["cnn1", "cnn2", "cnn2_residual"])
 def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, tmp_path, model_name):
     from probeinterp.engine.quantize import quantize_checked
     from probeinterp.methods.onnx import OnnxRuntimeMethod
@@ -133,7 +133,8 @@ def test_int8_model_is_quantised_close_to_fp32_and_runs_in_onnxruntime(trained, 
     assert max(o.version for o in graph.opset_import if o.domain in ("", "ai.onnx")) <= 15
     assert {"QuantizeLinear", "DequantizeLinear"} <= {node.op_type for node in graph.graph.node}
     # a broken quantisation is off by tens of levels; this tiny, briefly trained CNN2 at 2.1 (room's trained CNN2
-    # at the default size: 3.7, and 4.7 before its He initialisation)
+    # at the default size: 3.7, and 4.7 before its He initialisation); cnn2_residual at 13.6 with its IDW blend
+    # quantised too (engine.quantize.skip_path), 0.001 without
     assert report["calibration_positions"] == len(np.load(dataset)["positions"]) and report["mean_ldr_difference"] < 3.0
     method = OnnxRuntimeMethod(CNNMethod.load(model), tmp_path / "int8.onnx", "int8",
                                calibration=np.array([[2.0, 1.0, 3.0], [6.0, 1.0, 7.0]]))
