@@ -239,29 +239,29 @@ def test_captured_probes_store_the_depth_of_hits_and_inf_for_misses(make_scene, 
     assert np.abs(normals[H // 2 - 1, 3 * H // 2] - [1, 0, 0]).max() < 1e-3
 
 
-def _crossing_changes(method, start, end, steps=30):
-    """Mean absolute change of the map between consecutive queries on the segment start -> end, and the
-    step at which the enclosing simplex changes."""
-    path = [start + (end - start) * s / steps for s in range(steps + 1)]
-    maps = [method.predict(p) for p in path]
-    simplices = [tuple(method.triangulation.locate(method.triangulation.coordinates(p))[0]) for p in path]
-    crossing = next(s for s in range(steps) if simplices[s] != simplices[s + 1])
-    return np.array([np.abs(b - a).mean() for a, b in zip(maps, maps[1:])]), crossing
+def _edge_maps(geometry, probes, simplices, point) -> list[np.ndarray]:
+    """The map at `point` from each simplex alone (a triangulation of that one simplex)."""
+    names = [str(k) for k in range(len(probes))]
+    return [Reprojection(geometry, Triangulation(names, probes[:, [0, 2]], np.array([simplex]))).predict(point)
+            for simplex in simplices]
 
 
-def test_crossing_a_simplex_edge_changes_the_map_no_more_than_the_steps_beside_it():
-    """Four probes, two triangles sharing an edge, a pillar: a query crossing the edge in 4 mm steps. Where
-    the simplex changes, the probe that leaves has no weight and no say in what is visible, so the map
-    changes no more there than one step before or after. (With the paper's IDW weights, which do not vanish
-    at an edge, the change there is 4-9 times that of the steps beside it.)"""
+def test_on_a_simplex_edge_both_simplices_give_the_same_map(monkeypatch):
+    """Four probes, two triangles sharing an edge, a pillar that hides part of the room from some probes. On the
+    shared edge the probe opposite it in either triangle has weight 0 and no say in what is visible, so the two
+    triangles give the same map there, and a query crossing the edge sees no jump (each triangle's map moves
+    continuously with the query inside it). With the paper's IDW weights, which do not vanish at an edge, the
+    two maps differ there."""
     pillar = ((-1.23, 0.0, 1.06), (-0.47, 4.0, 1.82), False)
     probes = np.array([[-3.0, 1.5, 2.0], [0.0, 1.5, -2.0], [0.0, 1.5, 2.5], [3.0, 1.5, 0.0]])
     geometry = geometry_of([ROOM, pillar], probes)
-    triangulation = Triangulation(["a", "b", "c", "d"], probes[:, [0, 2]], np.array([[0, 1, 2], [1, 3, 2]]))
-    changes, crossing = _crossing_changes(Reprojection(geometry, triangulation), np.array([-0.06, 1.2, 0.3]),
-                                          np.array([0.06, 1.2, 0.32]))
-    beside = max(changes[crossing - 1], changes[crossing + 1])
-    assert changes[crossing] <= 1.5 * beside + 1e-4, (changes[crossing - 2:crossing + 3], crossing)
+    simplices = [[0, 1, 2], [1, 3, 2]]  # sharing the edge x = 0 from probe 1 to probe 2
+    for point in ([0.0, 1.2, 0.31], [0.0, 1.2, -1.5], [0.0, 1.2, 2.2]):
+        first, second = _edge_maps(geometry, probes, simplices, np.array(point))
+        np.testing.assert_allclose(first, second, atol=1e-5)
+    monkeypatch.setattr("probeinterp.methods.reproject.blend_weights", lambda idw, barycentric: idw)
+    first, second = _edge_maps(geometry, probes, simplices, np.array([0.0, 1.2, 0.31]))
+    assert np.abs(first - second).mean() > 1e-3  # 2.5e-3: as much as five steps of 4 mm change the map
 
 
 def test_once_warmed_the_warp_compiles_no_kernel_for_new_queries():

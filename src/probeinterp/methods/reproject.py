@@ -34,8 +34,9 @@ from ..scene.triangulation import Triangulation, idw_weights
 from .protocol import HdrMethod
 
 # Two neighbouring pixels lie on one surface when their depths differ by at most this many pixel angles
-# (a relative step) ...
-CONTINUOUS_STEPS = 3.0
+# (a relative step; 0.25 at 128 x 64) ... Chosen with AGREE_STEPS on the training grid's captures of the
+# default scenes, against the render loop's jumps (docs/methods.md, "Why frames jumped").
+CONTINUOUS_STEPS = 5.0
 # ... or, for a surface seen at a grazing angle, when the tangent plane at one end of each edge predicts
 # the depth at the other end within this relative tolerance (at a silhouette it does not).
 TANGENT_TOLERANCE = 0.05
@@ -43,10 +44,11 @@ TANGENT_TOLERANCE = 0.05
 # pixel, which at a corner or silhouette sees nearer surfaces than the pixel centre does, so the mesh must
 # win on its own surface; a thin object well in front of what is behind it still wins.
 SPLAT_STEPS = 2.0
-# Probes whose surface lies within this many pixel angles (relative depth) of the nearest see the same
-# surface and are blended: a probe's mesh is a chord of the true surface, off by up to about a pixel angle
-# across a concave corner, so the tolerance scales with the map's resolution.
-AGREE_STEPS = 2.0
+# Probes whose surface lies within this many pixel angles (relative depth; 0.59 at 128 x 64) of the nearest
+# see the same surface and are blended: a probe's mesh is a chord of the true surface, off by a pixel angle
+# across a concave corner and by several where it saw foliage or a surface at a grazing angle, so the
+# tolerance scales with the map's resolution; wider, fewer pixels flip between probes as the query moves.
+AGREE_STEPS = 12.0
 # The query's rays leave this fraction of a pixel below and beside the pixel centres, across the mesh's pixel
 # quads, not along an edge: from a probe's own position a ray through a centre would pass exactly through a
 # vertex of its mesh, where Embree's (not watertight) test lets about 7 % of them slip between the six triangles.
