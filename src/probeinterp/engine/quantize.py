@@ -53,7 +53,7 @@ def skip_path(graph: onnx.GraphProto) -> list[str]:
                     seen.add(node.name)
                     frontier += onward(node)
         return seen
-    inputs = {value.name for value in graph.input}
+    inputs = {value.name for value in graph.input} - {weight.name for weight in graph.initializer}  # data alone
     path = (reached(list(inputs), consumers, lambda node: node.output)
             & reached([value.name for value in graph.output], producers, lambda node: node.input))
     read = {name for node in graph.node if node.name in path for name in node.input if name in inputs}
