@@ -24,4 +24,4 @@ study:
     grid_full: {grid_subsample: 1}  # the paper's grid density
     # two factors at once, where one alone left CNN1 improving at its last epoch: the paper's grid, 4 x the epochs
     grid_full_epochs_x4: {grid_subsample: 1, epochs_factor: 4, scenes: [room]}
-    map_x4: {map_height: 256, models: [cnn1], scenes: [building]}  # the paper's 512 x 256 and 16 x 8 grid (hours on 2 cores)
+    map_x4: {map_height: 256, models: [cnn1], scenes: [building]}  # the paper's 512 x 256 and 16 x 8 grid (about 35 min on one core)
