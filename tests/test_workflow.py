@@ -239,6 +239,33 @@ def test_a_scene_edit_rebuilds_that_scene_only(mini_results, workdir):
     assert "rule train:" in plan and "rule combine_table:" in plan
 
 
+@pytest.mark.smoke
+def test_a_code_edit_reruns_the_jobs_of_that_code_only(mini_results, workdir):
+    """A rule's jobs rerun when its code changes: the rules' `code` param (core.provenance), a digest of the
+    script and the package modules it imports, not of their comments. Snakemake's own code trigger, which reads
+    the script's text alone, is left out here. The script is put back as it was, modification time included, so
+    the run stays complete."""
+    script = workdir / "workflow" / "scripts" / "figure_triangulation.py"
+    text, stat = script.read_text(), script.stat()
+
+    def plan() -> str:
+        result = run(workdir, CORES, "all", "--rerun-triggers", "params", "--configfile", "config/mini.yaml", "-n")
+        assert result.returncode == 0, result.stderr[-2000:]
+        return result.stdout + result.stderr
+
+    try:
+        script.write_text(text + "\n# a comment reruns nothing\n")
+        assert "Nothing to be done" in plan()
+        script.write_text(text + "\nDONE = True\n")
+        planned = plan()
+    finally:
+        script.write_text(text)
+        os.utime(script, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert "Params have changed" in planned
+    assert {line for line in planned.splitlines() if line.startswith("rule ")} == {"rule figure_triangulation:",
+                                                                                     "rule all:"}
+
+
 def capture_jobs(plan: str) -> set[str]:
     """The capture sets a dry run would render, as scene/capture_set."""
     jobs, lines = set(), plan.splitlines()

@@ -7,6 +7,7 @@ rule capture:
         directory("results/{scene}/{capture_set}"),
     params:
         capture=get_capture_params,
+        code=code_of("capture.py"),
     threads: 1
     resources:
         mem_mb=2000,

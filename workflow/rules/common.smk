@@ -4,6 +4,7 @@ from snakemake.utils import min_version
 
 import probeinterp.scene.config as pi_config
 from probeinterp.capture.settings import capture_params
+from probeinterp.core.provenance import code_digest
 from probeinterp.core.names import CNN_METHODS, DEPTH_AWARE, FIGURE_METHODS, METHODS, NOISE_FLOOR, STACKED_MODEL
 from probeinterp.evaluation.metrics import TABLE_METRICS
 from probeinterp.learning.planes import plane_heights
@@ -43,6 +44,13 @@ wildcard_constraints:
     setting="[A-Za-z0-9_]+",
     height="[0-9]+",
     study_capture="|".join(STUDY_CAPTURES) or "(?!)",  # (?!): none, where no study setting needs its own
+
+
+def code_of(script):
+    """A rule's `code` param: the digest of its script and of the probeinterp modules and data the script
+    imports (core.provenance), so that a change of the code reruns the rule's jobs (the params trigger), as
+    a change of their inputs or settings does. Snakemake's own code trigger reads the script alone."""
+    return code_digest(Path(workflow.basedir) / "workflow" / "scripts" / script)
 
 
 def get_scene(wildcards):

@@ -10,6 +10,7 @@ rule pack_dataset:
     params:
         scene=get_scene_config("grid"),
         encoding=config["training"]["encoding"],
+        code=code_of("pack_dataset.py"),
     priority: training_priority
     log:
         "results/logs/dataset/{scene}.log",
@@ -30,6 +31,8 @@ rule pack_reprojected:
         triangulation="results/{scene}/triangulation.json",
     output:
         "results/{scene}/reprojected.npz",
+    params:
+        code=code_of("pack_reprojected.py"),
     threads: 1
     priority: training_priority
     log:

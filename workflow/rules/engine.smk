@@ -6,6 +6,8 @@ rule export_onnx:
     output:
         model="results/{scene}/models/{model}.onnx",
         check="results/{scene}/models/{model}_onnx.json",
+    params:
+        code=code_of("export_onnx.py"),
     threads: 1
     log:
         "results/logs/export/{scene}/{model}.log",
@@ -27,6 +29,8 @@ rule export_probe_meshes:
     output:
         meshes=directory("results/{scene}/models/probe_meshes"),
         check="results/{scene}/models/probe_meshes.json",
+    params:
+        code=code_of("export_probe_meshes.py"),
     threads: 1
     log:
         "results/logs/export/{scene}/probe_meshes.log",
@@ -48,6 +52,7 @@ rule prefilter_points:
         cubes=expand("results/{{scene}}/prefiltered/{method}/{point}.cube.exr", method=PREFILTER_METHODS, point=POINTS),
     params:
         engine=config["engine"],
+        code=code_of("prefilter_points.py"),
     log:
         "results/logs/prefilter/{scene}.log",
     benchmark:
@@ -69,6 +74,8 @@ rule quantize_int8:
         check="results/{scene}/models/{model}_int8.json",
     wildcard_constraints:
         model="|".join(COMPRESSED_MODELS),
+    params:
+        code=code_of("quantize_int8.py"),
     threads: 1
     log:
         "results/logs/compress/{scene}/{model}_int8.log",
@@ -96,6 +103,7 @@ rule prune:
         settings=get_model_settings,
         training=get_training_options,
         pruning=config["compression"]["pruning"],
+        code=code_of("prune.py"),
     threads: 1  # as rule train
     log:
         "results/logs/compress/{scene}/{model}_pruned.log",
@@ -122,6 +130,7 @@ rule evaluate_compression:
         scene=get_scene_config("points", "heldout"),
         models=COMPRESSED_MODELS,
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
+        code=code_of("evaluate_compression.py"),
     threads: WHOLE_MACHINE  # timed alone, as speed_scene
     log:
         "results/logs/evaluate/{scene}/compression.log",

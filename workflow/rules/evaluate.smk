@@ -8,6 +8,7 @@ rule predict:
         scene=get_scene_config("points"),
         methods=METHODS,
         device=config["training"]["device"],
+        code=code_of("predict.py"),
     log:
         "results/logs/predict/{scene}.log",
     benchmark:
@@ -32,6 +33,7 @@ rule evaluate_scene:
         scene=get_scene_config("points"),
         methods=METHODS,
         noise_floor=NOISE_FLOOR,
+        code=code_of("evaluate_scene.py"),
     log:
         "results/logs/evaluate/{scene}.log",
     benchmark:
@@ -59,6 +61,7 @@ rule evaluate_heldout:
         methods=METHODS,
         bootstrap_samples=config["evaluation"]["bootstrap_samples"],
         device=config["training"]["device"],
+        code=code_of("evaluate_heldout.py"),
     log:
         "results/logs/evaluate/{scene}_heldout.log",
     benchmark:
@@ -78,6 +81,8 @@ rule combine_table:
                labels={"table": "{table}"}),
     wildcard_constraints:
         table="mse|lpips|flip|sharpness|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
+    params:
+        code=code_of("combine_table.py"),
     log:
         "results/logs/tables/{table}.log",
     benchmark:
@@ -103,6 +108,7 @@ rule figure_predictions:
         exposures=[scene.exposure for scene in SCENES.values()],
         methods=FIGURE_METHODS,
         points=FIGURE_POINTS,
+        code=code_of("figure_predictions.py"),
     log:
         "results/logs/figures/predictions.log",
     benchmark:
@@ -120,6 +126,8 @@ rule paper_comparison:
         lpips="results/tables/lpips.csv",
     output:
         report("results/tables/paper_comparison.csv", caption="../report/paper_comparison.rst", category="Accuracy"),
+    params:
+        code=code_of("paper_comparison.py"),
     log:
         "results/logs/tables/paper_comparison.log",
     benchmark:

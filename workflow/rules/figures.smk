@@ -8,6 +8,7 @@ rule figure_triangulation:
     params:
         scenes=list(SCENES),
         scene=get_scene_config("points", "grid"),
+        code=code_of("figure_triangulation.py"),
     log:
         "results/logs/figures/triangulation.log",
     benchmark:
@@ -27,6 +28,7 @@ rule figure_error_by_height:
     params:
         scenes=VOLUME_SCENES,
         methods=FIGURE_METHODS,
+        code=code_of("figure_error_by_height.py"),
     log:
         "results/logs/figures/error_by_height.log",
     benchmark:
@@ -46,6 +48,7 @@ rule figure_scenes:
     params:
         scenes=list(SCENES),
         exposures=[scene.exposure for scene in SCENES.values()],
+        code=code_of("figure_scenes.py"),
     log:
         "results/logs/figures/scenes.log",
     benchmark:

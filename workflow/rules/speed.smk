@@ -19,6 +19,7 @@ rule speed_scene:
         speed={key: value for key, value in config["speed"].items() if key != "variants"},
         render=config["render"],
         engine=config["engine"],
+        code=code_of("speed_scene.py"),
     threads: WHOLE_MACHINE  # timings are taken with nothing else running
     log:
         "results/logs/speed/{scene}.log",
@@ -40,6 +41,8 @@ rule tradeoff:
     output:
         table=report("results/tables/tradeoff.csv", caption="../report/tradeoff.rst", category="Speed"),
         figure=report("results/figures/tradeoff.png", caption="../report/tradeoff.rst", category="Speed"),
+    params:
+        code=code_of("tradeoff.py"),
     log:
         "results/logs/tables/tradeoff.log",
     benchmark:
@@ -58,6 +61,7 @@ rule figure_smoothness:
         report("results/figures/smoothness.png", caption="../report/smoothness.rst", category="Speed"),
     params:
         scenes=list(SCENES),
+        code=code_of("figure_smoothness.py"),
     log:
         "results/logs/figures/smoothness.log",
     benchmark:
@@ -79,6 +83,7 @@ rule train_variant:
     params:
         settings=get_variant_settings,
         training=get_training_options,
+        code=code_of("train.py"),
     threads: 1  # as rule train
     log:
         "results/logs/train/{scene}/variants/{model}_w{width}_h{height}.log",
@@ -103,6 +108,7 @@ rule evaluate_variant:
         device=config["training"]["device"],
         repeats=config["speed"]["repeats"],
         frames=config["speed"]["loop_frames"],
+        code=code_of("evaluate_variant.py"),
     threads: WHOLE_MACHINE  # timed alone, as speed_scene
     log:
         "results/logs/evaluate/{scene}/variants/{model}_w{width}_h{height}.log",

@@ -6,6 +6,7 @@ rule plane_dataset:
         "results/{scene}/planes/{plane}/dataset.npz",
     params:
         height=lambda wildcards: get_planes(wildcards)[wildcards.plane],
+        code=code_of("plane_dataset.py"),
     log:
         "results/logs/planes/{scene}/{plane}_dataset.log",
     benchmark:
@@ -29,6 +30,7 @@ rule train_plane:
     params:
         settings=get_model_settings,
         training=get_training_options,
+        code=code_of("train.py"),
     threads: 1  # as rule train
     resources:
         mem_mb=4000,
@@ -57,6 +59,7 @@ rule evaluate_stack:
         scene=get_scene_config("heldout"),
         heights=lambda wildcards: list(get_planes(wildcards).values()),
         bootstrap_samples=config["evaluation"]["bootstrap_samples"],
+        code=code_of("evaluate_stack.py"),
     log:
         "results/logs/evaluate/{scene}_stack.log",
     benchmark:

@@ -50,6 +50,7 @@ rule train_study:
     params:
         settings=get_study_settings,
         training=get_training_options,
+        code=code_of("train.py"),
     threads: 1  # as rule train
     resources:
         mem_mb=4000,
@@ -74,6 +75,7 @@ rule evaluate_study:
     params:
         scene=get_scene_config("points", "heldout"),
         device=config["training"]["device"],
+        code=code_of("evaluate_study.py"),
     log:
         "results/logs/study/{scene}/{setting}/{model}_evaluate.log",
     benchmark:
@@ -94,6 +96,7 @@ rule table_study:
     params:
         runs=get_study_runs(),
         settings=config["study"]["settings"],
+        code=code_of("table_study.py"),
     log:
         "results/logs/tables/cnn_study.log",
     benchmark:

@@ -12,6 +12,7 @@ rule train:
         settings=get_model_settings,
         training=get_training_options,
         snapshot_epoch=get_snapshot_epoch,
+        code=code_of("train.py"),
     threads: 1  # two 1-thread trainings at once outrun one 2-thread training on 2 cores (python -m probeinterp.evaluation.bench --threads 1 2)
     resources:
         mem_mb=4000,
@@ -33,6 +34,8 @@ rule table_training:
     output:
         loss=report("results/tables/loss.csv", caption="../report/loss.rst", category="Training"),
         time=report("results/tables/training_time.csv", caption="../report/training_time.rst", category="Training"),
+    params:
+        code=code_of("table_training.py"),
     log:
         "results/logs/tables/training.log",
     benchmark:
@@ -51,6 +54,7 @@ rule figure_loss_curves:
         report("results/figures/loss_curves.png", caption="../report/loss_curves.rst", category="Training"),
     params:
         runs=[(scene, model) for scene in SCENES for model in MODELS],
+        code=code_of("figure_loss_curves.py"),
     log:
         "results/logs/figures/loss_curves.log",
     benchmark:

@@ -9,6 +9,7 @@ rule triangulate:
         coverage="results/{scene}/tables/coverage.csv",
     params:
         scene=get_scene_config(*pi_config.CAPTURE_SETS),
+        code=code_of("triangulate.py"),
     priority: training_priority
     log:
         "results/logs/triangulate/{scene}.log",

@@ -9,6 +9,7 @@ rule viewer_scene:
     params:
         scene=get_scene_config("points", "heldout"),
         methods=METHODS,
+        code=code_of("viewer_scene.py"),
     log:
         "results/logs/viewer/{scene}.log",
     benchmark:
@@ -26,6 +27,8 @@ rule viewer:
     output:
         html="results/viewer/index.html",
         assets=expand("results/viewer/assets/{name}", name=["viewer.js", "viewer.css", "manifest.js"]),
+    params:
+        code=code_of("viewer_page.py"),
     log:
         "results/logs/viewer/page.log",
     benchmark:
