@@ -17,7 +17,9 @@ training:
   cnn1: {width: 32, fc_out: 384, batch_size: 16, epochs: 200, lr: 0.0005, lr_schedule: cosine}
   cnn2: {width: 24, fc_out: 384, batch_size: 16, epochs: 100, lr: 0.0005, lr_schedule: cosine}
   # CNN2 correcting IDW: as cnn2, but at a fifth of its rate and keeping the best epoch on a 15 % validation split
-  # (held-out MSE x IDW 0.50-0.96 in every scene, against 0.54-1.14 as cnn2 trains: docs/methods.md)
+  # (held-out MSE x IDW 0.50-0.96 in every scene, against 0.54-1.14 as cnn2 trains: docs/methods.md); it stops 30
+  # epochs after its best: in an fp32 default run the best epochs were 6-98 of 100, never more than 24 epochs
+  # between two better ones, so the same models train in 36-100 epochs
   cnn2_residual: {width: 24, fc_out: 384, batch_size: 16, epochs: 100, lr: 0.0001, lr_schedule: cosine, validation: 0.15, patience: 30}
   cnn3: {width: 12, batch_size: 8, epochs: 40, lr: 0.002, loss: mse+gradient, loss_weight: 0.5}
 compression: {models: [cnn1, cnn2], variants: [], pruning: {ratio: 0.25, epochs: 30}}  # int8: config/compression.yaml, + pruned: config/pruning.yaml
