@@ -2,6 +2,7 @@
 # `make test-slurm`: the mini config through the SLURM profile on a one-node test cluster (root; README "On a cluster").
 VENV ?= $(if $(VIRTUAL_ENV),$(VIRTUAL_ENV),.venv)
 CORES ?= 2
+CONFIGS ?=  # add-on configs merged over the default, e.g. CONFIGS=config/all_scenes.yaml (README, "Configs")
 STAMP := $(VENV)/.probeinterp-installed
 
 .PHONY: setup run mini test test-slurm lint report
@@ -12,7 +13,7 @@ $(STAMP): pyproject.toml scripts/setup.sh
 	./scripts/setup.sh
 
 run: $(STAMP)
-	$(VENV)/bin/snakemake -c$(CORES) all
+	$(VENV)/bin/snakemake -c$(CORES) all $(if $(strip $(CONFIGS)),--configfile config/config.yaml $(CONFIGS))
 
 mini: $(STAMP)
 	$(VENV)/bin/snakemake -c$(CORES) all --configfile config/mini.yaml

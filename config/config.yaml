@@ -1,8 +1,10 @@
-# Default: the five paper scenes and a volume scene (courtyard), sized for a 2-core CPU (see README, "Default config and its trade-offs").
-scenes: [building, room, forest, corridor, city, courtyard]
+# Default: two paper scenes (building outdoors, room indoors) and the volume scene (courtyard), sized for a 2-core
+# CPU without bf16 units; config/all_scenes.yaml adds forest, corridor and city with every other setting the same
+# (README, "Default config and its trade-offs").
+scenes: [building, room, courtyard]
 scenes_dir: scenes
 grid_subsample: 2          # every 2nd grid line: about a quarter of each paper grid
-grid_subsample_by_scene: {city: 4}  # the paper's largest grid (1210 positions): 89 samples, not 345 (README)
+grid_subsample_by_scene: {city: 4}  # where city runs (config/all_scenes.yaml): the paper's largest grid (1210 positions), 89 samples, not 345 (README)
 render: {height: 64, width: 128, spp: 64, evaluation_spp: 128, max_depth: 5, seed: 0}  # x each scene's spp scales
 capture: {grid_shards: 2}
 heldout: {count: 20, seed: 7}
