@@ -15,6 +15,8 @@ study:
     default: {}
     epochs_x4: {epochs_factor: 4}
     epochs_x16: {epochs_factor: 16}
+    epochs_half: {epochs_factor: 0.5}       # the schedule half as long: what the default did not cut (docs/methods.md)
+    epochs_quarter: {epochs_factor: 0.25}
     constant_rate: {lr_schedule: constant, epochs_factor: 1.5}  # the paper's constant rate, 300 / 150 epochs (the default before its cosine)
     width_x2: {width_factor: 2}
     stages_3: {stages: 3}     # the paper's 16 x 8 base grid at 128 x 64
