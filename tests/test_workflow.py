@@ -8,6 +8,7 @@ built. Every test of the smoke copy is in this module: make test's workers take 
 import io
 import json
 import os
+import re
 import shutil
 import socket
 import subprocess
@@ -286,6 +287,16 @@ def capture_jobs(plan: str) -> set[str]:
 def test_a_config_edit_recaptures_only_the_sets_it_affects(mini_results, workdir, edit, affected):
     (workdir / "edit.yaml").write_text(edit + "\n")
     assert capture_jobs(dry_run_plan(workdir, "edit.yaml")) == {f"{s}/{c}" for s in PROBES for c in affected}
+
+
+@pytest.mark.smoke
+def test_a_scene_added_plans_the_jobs_of_that_scene_alone(mini_results, workdir):
+    """As config/all_scenes.yaml adds scenes to the default: every job of the scenes already run is kept (their
+    tables are the same in both runs); only the new scene's jobs and the tables across scenes are planned."""
+    (workdir / "edit.yaml").write_text("scenes: [building, corridor, courtyard, room]\n")
+    plan = dry_run_plan(workdir, "edit.yaml")
+    assert set(re.findall(r"wildcards: [^\n]*?\bscene=(\w+)", plan)) == {"room"}
+    assert "rule combine_table:" in plan  # the tables across scenes gain room's rows
 
 
 @pytest.mark.smoke
