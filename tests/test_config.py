@@ -15,35 +15,31 @@ def test_shipped_configs_and_scenes_validate():
             assert len(loaded.probes) >= 3 and len(loaded.grid) > 0
 
 
-@pytest.mark.parametrize("addon", ["all_scenes", "study", "compression", "pruning", "sweep", "stack"])
-def test_every_add_on_config_validates_over_the_default(addon):
-    """As `--configfile config/config.yaml config/<addon>.yaml` merges them."""
+def default_with(addon: str) -> dict:
+    """The default config with config/<addon>.yaml merged over it and validated, as `--configfile
+    config/config.yaml config/<addon>.yaml` merges them."""
     from snakemake.utils import update_config
 
     config = read_yaml(REPO / "config" / "config.yaml")
     update_config(config, read_yaml(REPO / "config" / f"{addon}.yaml"))
-    validate_config(config)
+    return validate_config(config)
+
+
+@pytest.mark.parametrize("addon", ["all_scenes", "study", "compression", "pruning", "sweep", "stack"])
+def test_every_add_on_config_validates_over_the_default(addon):
+    default_with(addon)
 
 
 def test_sweep_config_adds_variants_to_the_default():
-    from snakemake.utils import update_config
-
-    config = read_yaml(REPO / "config" / "config.yaml")
-    assert config["speed"]["variants"] == []  # the default run leaves the sweep out
-    update_config(config, read_yaml(REPO / "config" / "sweep.yaml"))  # as --configfile a b merges them
-    merged = validate_config(config)
+    assert read_yaml(REPO / "config" / "config.yaml")["speed"]["variants"] == []  # the default run leaves the sweep out
+    merged = default_with("sweep")
     assert len(merged["speed"]["variants"]) == 3 and merged["training"] == load_config(REPO / "config" / "config.yaml")["training"]
 
 
 def test_all_scenes_config_adds_scenes_and_changes_nothing_else():
     """config/all_scenes.yaml runs the paper's five scenes and courtyard; every other setting is the default's,
     so a scene the default runs gets the same tables in both runs."""
-    from snakemake.utils import update_config
-
-    default = load_config(REPO / "config" / "config.yaml")
-    config = read_yaml(REPO / "config" / "config.yaml")
-    update_config(config, read_yaml(REPO / "config" / "all_scenes.yaml"))
-    merged = validate_config(config)
+    default, merged = load_config(REPO / "config" / "config.yaml"), default_with("all_scenes")
     assert set(default["scenes"]) < set(merged["scenes"])
     assert set(merged["scenes"]) == {"building", "room", "forest", "corridor", "city", "courtyard"}
     assert {k: v for k, v in merged.items() if k != "scenes"} == {k: v for k, v in default.items() if k != "scenes"}

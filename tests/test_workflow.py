@@ -8,7 +8,6 @@ built. Every test of the smoke copy is in this module: make test's workers take 
 import io
 import json
 import os
-import re
 import shutil
 import socket
 import subprocess
@@ -267,15 +266,20 @@ def test_a_code_edit_reruns_the_jobs_of_that_code_only(mini_results, workdir):
                                                                                      "rule all:"}
 
 
+def planned_jobs(plan: str) -> list[tuple[str, dict[str, str]]]:
+    """Every job a dry run plans, as (rule, its wildcards; empty for a rule without any)."""
+    jobs = []
+    for line in plan.splitlines():
+        if line.startswith("rule ") and line.endswith(":"):
+            jobs.append((line.removeprefix("rule ").removesuffix(":"), {}))
+        elif jobs and line.strip().startswith("wildcards:"):
+            jobs[-1][1].update(kv.split("=", 1) for kv in line.split(":", 1)[1].strip().split(", "))
+    return jobs
+
+
 def capture_jobs(plan: str) -> set[str]:
     """The capture sets a dry run would render, as scene/capture_set."""
-    jobs, lines = set(), plan.splitlines()
-    for k, line in enumerate(lines):
-        if line.startswith("rule capture:"):
-            wildcards = next(l for l in lines[k:] if l.strip().startswith("wildcards:"))
-            fields = dict(kv.split("=") for kv in wildcards.split(":", 1)[1].strip().split(", "))
-            jobs.add(f"{fields['scene']}/{fields['capture_set']}")
-    return jobs
+    return {f"{w['scene']}/{w['capture_set']}" for rule, w in planned_jobs(plan) if rule == "capture"}
 
 
 @pytest.mark.smoke
@@ -294,9 +298,9 @@ def test_a_scene_added_plans_the_jobs_of_that_scene_alone(mini_results, workdir)
     """As config/all_scenes.yaml adds scenes to the default: every job of the scenes already run is kept (their
     tables are the same in both runs); only the new scene's jobs and the tables across scenes are planned."""
     (workdir / "edit.yaml").write_text("scenes: [building, corridor, courtyard, room]\n")
-    plan = dry_run_plan(workdir, "edit.yaml")
-    assert set(re.findall(r"wildcards: [^\n]*?\bscene=(\w+)", plan)) == {"room"}
-    assert "rule combine_table:" in plan  # the tables across scenes gain room's rows
+    jobs = planned_jobs(dry_run_plan(workdir, "edit.yaml"))
+    assert {w["scene"] for _, w in jobs if "scene" in w} == {"room"}
+    assert "combine_table" in {rule for rule, _ in jobs}  # the tables across scenes gain room's rows
 
 
 @pytest.mark.smoke
