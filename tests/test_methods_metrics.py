@@ -301,6 +301,50 @@ def test_a_timing_cap_stops_a_slow_method_early_but_never_below_the_minimum(blen
     assert time_method(blends["idw"], positions, 7, 0.0, max_seconds=10.0)["repeats"] == 7
 
 
+def test_methods_timed_together_take_turns_in_blocks_each_to_its_own_repeats(monkeypatch):
+    import time as clock
+
+    from probeinterp.evaluation import timing
+    calls = []
+
+    class Logged:
+        def __init__(self, name, seconds=0.0):
+            self.name, self.seconds = name, seconds
+
+        def prepare(self, position):
+            return position
+
+        def run(self, prepared):
+            calls.append(self.name)
+            clock.sleep(self.seconds)
+            return np.zeros((2, 4, 3), np.float32)
+
+        def to_image(self, output, exposure):
+            return output
+
+    positions = np.array([[3.0, 1, 4], [3.5, 1, 4], [4.0, 1, 3]])
+    fast, slow = Logged("fast"), Logged("slow", 0.002)
+    monkeypatch.setattr(timing, "SPIN_SETTLE_S", 0.0)  # no untimed calls between turns: the turns alone
+    times = timing.time_methods([(slow, 12), (fast, 30)], positions, 0.0)
+    assert [t["repeats"] for t in times] == [12, 30]
+    block = timing.TIMING_BLOCK
+    turns = calls[6:]  # after three warm-up calls each
+    assert turns == ["slow"] * block + ["fast"] * block + ["slow"] * (12 - block) + ["fast"] * (30 - block)
+    assert times[0]["total_ms"] >= 2.0 > times[1]["total_ms"]
+    capped = timing.time_methods([(slow, 200), (fast, 200)], positions, 0.0, max_seconds=0.001)
+    assert capped[0]["repeats"] == timing.MIN_TIMED_REPEATS and capped[1]["repeats"] >= timing.MIN_TIMED_REPEATS
+
+    # each turn begins with untimed calls for SPIN_SETTLE_S, which count in no repeat
+    monkeypatch.setattr(timing, "SPIN_SETTLE_S", 0.01)
+    calls.clear()
+    settled = timing.time_methods([(slow, 12), (fast, 30)], positions, 0.0)
+    assert [t["repeats"] for t in settled] == [12, 30]
+    assert calls.count("slow") >= 3 + 12 + 2 * 4  # two turns of at least 10 ms of 2 ms calls
+    calls.clear()
+    timing.time_methods([(slow, 12)], positions, 0.0)  # alone: nothing to settle from
+    assert len(calls) == 3 + 12
+
+
 def test_sharpness_is_one_for_the_truth_below_one_for_a_blur_and_zero_for_a_uniform_map():
     from scipy.ndimage import uniform_filter
 

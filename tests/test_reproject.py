@@ -8,8 +8,8 @@ from probeinterp.capture.render import PanoramaRenderer, capture, scene_geometry
 from probeinterp.core.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
 from probeinterp.evaluation.timing import timing_twin
 from probeinterp.methods.registry import build_model
-from probeinterp.methods.reproject import (RAY_NUDGE, MeshCaster, ProbeGeometry, Reprojection, feature_channels,
-                                          features, tile_order, warp)
+from probeinterp.methods.reproject import (RAY_NUDGE, MeshCaster, ProbeGeometry, Reprojection, faster_packet_mode,
+                                          feature_channels, features, tile_order, warp)
 from probeinterp.scene.triangulation import Triangulation
 
 H = 64
@@ -99,6 +99,20 @@ def test_rays_cast_tile_by_tile_come_back_in_pixel_order():
     tiled, in_rows = MeshCaster(*probe, tile_order(H, 2 * H)), MeshCaster(*probe)
     for a, b in zip(tiled.cast(query), in_rows.cast(query)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_either_packet_mode_casts_the_same_hits_and_the_geometry_picks_one():
+    geometry = geometry_of([ROOM, FLOATING_BOX])
+    caster, query = geometry.view(0).caster, geometry.relative([0.3, 1.4, 0.2])
+    assert isinstance(caster.coherent, bool)  # timed when the views were built (faster_packet_mode)
+    assert all(geometry.view(k).caster.coherent == caster.coherent for k in range(3))
+    casts = []
+    for coherent in (True, False):
+        caster.coherent = coherent
+        casts.append([np.asarray(value) for value in caster.cast(query)])
+    for a, b in zip(*casts):  # covered, depth, colour: a missed ray's triangle index is undefined, so not these
+        np.testing.assert_array_equal(a, b)
+    assert faster_packet_mode([], []) is True  # no mesh: nothing to time
 
 
 def test_reprojection_in_a_box_room_is_exact_up_to_resampling():

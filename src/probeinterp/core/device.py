@@ -53,3 +53,9 @@ def torch_threads(count: int | None):
     finally:
         if count is not None:
             torch.set_num_threads(previous)
+
+
+# Idle worker threads keep spinning on the cores after their runtime's last task: Dr.Jit's (nanothread's
+# NANOTHREAD_MAX_IDLE_MS) for 20 ms, OpenMP's (torch) for a while too. Whatever runs next shares the cores with
+# them: CNN1 timed right after the warp at 128 x 64 ran up to 1.5 x slower.
+SPIN_SETTLE_S = 0.025

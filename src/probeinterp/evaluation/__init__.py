@@ -4,7 +4,7 @@ import lazy_loader
 __getattr__, __dir__, __all__ = lazy_loader.attach(__name__, submod_attrs={
     "metrics": ["ACCURACY_METRICS", "TABLE_METRICS", "Lpips"],
     "evaluate": ["evaluate_points", "evaluate_heldout", "heldout_scores"],
-    "timing": ["display_twin", "time_method", "timing_rows", "timing_twin"],
+    "timing": ["display_twin", "time_method", "time_methods", "timing_rows", "timing_twin"],
     "render_loop": ["measure"],
     "compression": ["evaluate_compression"],
     "tables": ["LAYOUTS", "SCENE_LAYOUTS", "write_table", "write_layout_table"],

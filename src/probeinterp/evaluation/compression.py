@@ -11,7 +11,7 @@ from ..methods.cnn import CNNMethod
 from ..methods.onnx import OnnxRuntimeMethod
 from .evaluate import heldout_scores
 from .metrics import ACCURACY_METRICS, Lpips
-from .timing import time_method, timing_twin
+from .timing import time_methods, timing_twin
 
 
 def compression_variants(model_path: str | Path, onnx_path: str | Path, int8_path: str | Path | None,
@@ -34,13 +34,16 @@ def evaluate_compression(scene, variants: dict, idw, heldout_dir: str | Path, po
                          full_height: int, full_repeats: int, max_seconds: float | None = None) -> list[dict]:
     """One row per variant of one model: held-out MSE, FLIP and LPIPS and their change against torch fp32, time
     per prediction at the trained size and (timing twins) at `full_height`, the latter also as a ratio to
-    the IDW blend timed in the same job at that size."""
+    the IDW blend timed in turns with them at that size."""
     scores = heldout_scores(scene, variants, heldout_dir, Lpips()).groupby("method")[list(ACCURACY_METRICS)].mean()
-    idw_full = time_method(timing_twin(idw, full_height), positions, full_repeats, scene.exposure, max_seconds)
+    # every variant, and IDW at the full size, timed in turns (time_methods): their ratios compare the same seconds
+    trained_times = time_methods([(method, repeats) for method in variants.values()], positions, scene.exposure,
+                                 max_seconds)
+    idw_full, *full_times = time_methods([(timing_twin(idw, full_height), full_repeats)] +
+                                         [(timing_twin(method, full_height), full_repeats) for method in variants.values()],
+                                         positions, scene.exposure, max_seconds)
     rows = []
-    for label, method in variants.items():
-        trained = time_method(method, positions, repeats, scene.exposure, max_seconds)
-        full = time_method(timing_twin(method, full_height), positions, full_repeats, scene.exposure, max_seconds)
+    for (label, method), trained, full in zip(variants.items(), trained_times, full_times):
         rows.append({
             "scene": scene.name, "model": method.name, "variant": label, "runtime": method.variant,
             "width": method.settings["width"],

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 import torch
 
-from ..core.device import device_name
+from ..core.device import SPIN_SETTLE_S, device_name
 from ..core.names import CNN1, IDW, TIMING_ONLY
 from ..engine.export import export_onnx
 from ..engine.quantize import quantize_int8
@@ -24,6 +24,7 @@ from ..methods.reproject import ProbeGeometry, Reprojection
 
 log = logging.getLogger(__name__)
 MIN_TIMED_REPEATS = 10  # a time cap never leaves fewer repeats than this
+TIMING_BLOCK = 10  # predictions of one method in a row when several are timed in turn (time_methods)
 
 
 def _wait_for(method) -> None:
@@ -39,24 +40,51 @@ def time_method(method, positions: np.ndarray, repeats: int, exposure: float,
     """Mean time (ms) over `repeats` consecutive predictions along `positions` (fewer where they pass
     `max_seconds`, but at least MIN_TIMED_REPEATS: a slow method's mean is as precise with fewer): the total
     (input preparation, prediction, conversion to an LDR image), the prediction alone, and the repeats run."""
+    return time_methods([(method, repeats)], positions, exposure, max_seconds)[0]
+
+
+def time_methods(timed: list[tuple], positions: np.ndarray, exposure: float, max_seconds: float | None = None,
+                 block: int = TIMING_BLOCK) -> list[dict]:
+    """time_method of several (method, repeats) at once, taking turns: `block` predictions of each in every
+    round, until each has its repeats (or its time cap), so that a ratio of two of them compares times taken
+    in the same seconds. On a shared machine whose speed drifts from second to second, two methods timed one
+    after the other differed by 20 % from run to run (reproject against CNN1 at 128 x 64). Each turn begins with
+    untimed calls for SPIN_SETTLE_S, while the previous method's idle threads leave the cores, so that each
+    method is timed as if it ran alone (waiting idle instead slowed the next calls down, IDW's too)."""
     positions = np.asarray(positions, dtype=np.float64)
-    for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
-        method.to_image(method.run(method.prepare(position)), exposure)
-    total = predict = 0.0
-    count = 0
-    while count < repeats and not (max_seconds and total > max_seconds and count >= MIN_TIMED_REPEATS):
-        t0 = time.perf_counter()
-        prepared = method.prepare(positions[count % len(positions)])
-        t1 = time.perf_counter()
-        output = method.run(prepared)
-        _wait_for(method)
-        t2 = time.perf_counter()
-        method.to_image(output, exposure)
-        t3 = time.perf_counter()
-        total += t3 - t0
-        predict += t2 - t1
-        count += 1
-    return {"total_ms": 1e3 * total / count, "predict_ms": 1e3 * predict / count, "repeats": count}
+    for method, _ in timed:
+        for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
+            method.to_image(method.run(method.prepare(position)), exposure)
+    sums = [{"total": 0.0, "predict": 0.0, "count": 0} for _ in timed]
+
+    def done(times: dict, repeats: int) -> bool:
+        return times["count"] >= repeats or bool(max_seconds and times["total"] > max_seconds
+                                                 and times["count"] >= MIN_TIMED_REPEATS)
+
+    while not all(done(times, repeats) for times, (_, repeats) in zip(sums, timed)):
+        for times, (method, repeats) in zip(sums, timed):
+            if done(times, repeats):
+                continue
+            if len(timed) > 1:  # untimed calls until the previous method's idle threads have left the cores
+                settle = time.perf_counter() + SPIN_SETTLE_S
+                while time.perf_counter() < settle:
+                    method.to_image(method.run(method.prepare(positions[times["count"] % len(positions)])), exposure)
+            for _ in range(block):
+                if done(times, repeats):
+                    break
+                t0 = time.perf_counter()
+                prepared = method.prepare(positions[times["count"] % len(positions)])
+                t1 = time.perf_counter()
+                output = method.run(prepared)
+                _wait_for(method)
+                t2 = time.perf_counter()
+                method.to_image(output, exposure)
+                t3 = time.perf_counter()
+                times["total"] += t3 - t0
+                times["predict"] += t2 - t1
+                times["count"] += 1
+    return [{"total_ms": 1e3 * t["total"] / t["count"], "predict_ms": 1e3 * t["predict"] / t["count"],
+             "repeats": t["count"]} for t in sums]
 
 
 # A depth-aware twin's probe geometry at another size: positions (n, 3), map height -> depths (n, h, w) and
@@ -160,10 +188,11 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
     A method may come in several variants (plain and optimised): each has its own rows.
 
     Each baseline among the methods (the IDW blend; the optimised CNN1, the paper's fastest network) is timed
-    again right after each row, at the same size and positions, and the row keeps that time and its ratio to it
-    (`idw_total_ms`, `total_vs_idw`; `cnn1_total_ms`, `total_vs_cnn1`): a ratio of two timings a second apart,
-    not of two minutes apart on a machine whose speed drifts. IDW over `repeats` predictions at every size (it
-    is cheap, and a short timing is a noisy base); CNN1 over as many as the row's own."""
+    again with each row, in turns with it (time_methods), at the same size and positions, and the row keeps that
+    time and its ratio to it (`idw_total_ms`, `total_vs_idw`; `cnn1_total_ms`, `total_vs_cnn1`): a ratio of
+    times taken in the same seconds, not minutes apart on a machine whose speed drifts. IDW over `repeats`
+    predictions at every size (it is cheap, and a short timing is a noisy base); CNN1 over as many as the row's
+    own."""
     rows, shared = [], {}
     idw = next((m for m in methods if m.name == IDW), None)
     cnn1 = next((m for m in methods if m.name == CNN1 and getattr(m, "fast", False)), None)
@@ -190,14 +219,17 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
             timings.append((twin, full_repeats))
         for timed, count in timings:
             height = timed.map_height
+            bases = {name: base for name in baselines if (base := baseline_at(name, height)) is not None}
+            own, *base_times = time_methods([(timed, count), *((base, repeats if name == IDW else count)
+                                                              for name, base in bases.items())],
+                                            positions, exposure, max_seconds)
             row = {"scene": scene_name, "method": timed.name, "variant": timed.variant,
-                   "map_size": f"{2 * height}x{height}", **time_method(timed, positions, count, exposure, max_seconds),
+                   "map_size": f"{2 * height}x{height}", **own,
                    "batch_size": 1, "device": device_name(getattr(timed, "device", "cpu")),
                    "threads": getattr(timed, "threads", None) or torch.get_num_threads(), "weights": timed.inputs_label}
+            base_ms = dict(zip(bases, (times["total_ms"] for times in base_times)))
             for name in baselines:
-                base = baseline_at(name, height)
-                base_ms = math.nan if base is None else time_method(
-                    base, positions, repeats if name == IDW else count, exposure, max_seconds)["total_ms"]
-                row |= {f"{name}_total_ms": base_ms, f"total_vs_{name}": row["total_ms"] / base_ms}
+                row |= {f"{name}_total_ms": base_ms.get(name, math.nan),
+                        f"total_vs_{name}": row["total_ms"] / base_ms.get(name, math.nan)}
             rows.append(row)
     return rows

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 import math
 import operator
+import time
 from functools import cached_property
 from pathlib import Path
 
@@ -147,11 +148,24 @@ class ProbeGeometry:
         return self._triangles[k]
 
     def view(self, k: int) -> "ProbeView":
-        """Probe k's mesh and BVH (every probe's built at once, with their arrays, so that no query pays for one)."""
+        """Probe k's mesh and BVH (every probe's built at once, with their arrays, so that no query pays for one),
+        all cast in the packet mode this machine runs faster (faster_packet_mode)."""
         if self._views is None:
             self._views = [ProbeView(self, k) for k in range(len(self.positions))]
             self._arrays = ProbeArrays(self, self._views)
+            coherent = faster_packet_mode([view.caster for view in self._views], [self.relative(point) for point in
+                                                                                  self.between_neighbours()])
+            for view in self._views:
+                view.caster.coherent = coherent
         return self._views[k]
+
+    def between_neighbours(self) -> np.ndarray:
+        """(n, 3) for each probe, the midpoint to its nearest other probe: where a query sees its mesh from."""
+        if len(self.positions) == 1:
+            return self.positions.copy()
+        distance = np.linalg.norm(self.positions[:, None] - self.positions[None], axis=-1)
+        np.fill_diagonal(distance, np.inf)
+        return (self.positions + self.positions[distance.argmin(axis=1)]) / 2
 
     @property
     def probe_arrays(self) -> "ProbeArrays":
@@ -358,7 +372,10 @@ def _vectors(mi, array: np.ndarray, kind):
 class MeshCaster:
     """One probe's triangle mesh in a Mitsuba scene of its own (its BVH), ray cast from any origin through a
     fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path),
-    one Dr.Jit kernel a probe, compiled once, then shaded (`shade`)."""
+    one Dr.Jit kernel a probe, compiled once, then shaded (`shade`). `coherent`: Embree traverses the rays as
+    packets (they share an origin and go out tile by tile) rather than one by one; the hits are the same."""
+
+    coherent = True
 
     def __init__(self, vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, sky: np.ndarray,
                  directions: np.ndarray, order: np.ndarray | None = None):
@@ -387,9 +404,7 @@ class MeshCaster:
         mi, dr = self.mi, self.dr
         # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
         origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
-        # coherent: the rays share an origin and go out tile by tile, so Embree traverses them as packets
-        # (a third less time a cast at 512 x 256 than incoherent rays)
-        hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.cast_directions), coherent=True)
+        hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.cast_directions), coherent=self.coherent)
         dr.eval(hit.t, hit.prim_index, hit.prim_uv)  # the cast alone: shading gathers from it
         return hit.t, hit.prim_index, hit.prim_uv.x, hit.prim_uv.y
 
@@ -398,6 +413,29 @@ class MeshCaster:
         shaded = shade(self.trace(origin), self.cast_slot, self.faces, self.map, self.sky)
         self.dr.eval(*shaded)
         return shaded
+
+
+def faster_packet_mode(casters: list["MeshCaster"], origins: list, repeats: int = 3) -> bool:
+    """Whether the casters' rays, each from its origin, are cast faster as coherent packets than one by one on
+    this machine, timed (the least of `repeats` casts of a simplex's worth of meshes, the first four, each mode's
+    kernel compiled first). Which wins depends on the CPU's vector width: a third less time coherent on 16-lane
+    AVX-512, 20-35 % more on 8-lane AVX2 (an AMD EPYC). No mesh: coherent (nothing is cast)."""
+    pairs = [(caster, origin) for caster, origin in zip(casters, origins) if caster.scene is not None][:4]
+    if not pairs:
+        return True
+    _, dr = mitsuba()
+
+    def cast_all(coherent: bool) -> float:
+        start = time.perf_counter()
+        for caster, origin in pairs:
+            caster.coherent = coherent
+            caster.trace(origin)
+        dr.sync_thread()  # Dr.Jit's kernels run asynchronously: the casts' end
+        return time.perf_counter() - start
+
+    cast_all(True), cast_all(False)  # compiles both kernels
+    coherent_s, single_s = (min(cast_all(mode) for _ in range(repeats)) for mode in (True, False))
+    return coherent_s <= single_s
 
 
 def tile_order(height: int, width: int, tile: int = RAY_TILE) -> np.ndarray:
