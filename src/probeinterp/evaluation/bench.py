@@ -143,15 +143,15 @@ def inference_main(argv: list[str] | None = None) -> None:
 
 
 def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[dict]:
-    """Total ms a call (input preparation to LDR image, evaluation.timing.time_method) of `reproject`, the
+    """Total ms a call (input preparation to LDR image, evaluation.timing.time_methods) of `reproject`, the
     IDW blend and, where the scene has a trained models/cnn1.pt, the optimised CNN1, at each map height
-    (timing twins away from the captured size), along a path through every simplex's centroid; with the
-    ratios to IDW and CNN1 timed in the same call."""
+    (timing twins away from the captured size), along a path through every simplex's centroid, timed in turns
+    (evaluation.timing.time_methods); with the ratios to IDW and CNN1."""
     from ..methods.cnn import CNNMethod
     from ..methods.probes import ProbeBlend
     from ..methods.reproject import Reprojection
     from ..scene.triangulation import Triangulation
-    from .timing import time_method, timing_twin
+    from .timing import time_methods, timing_twin
 
     scene_dir = Path(scene_dir)
     triangulation = Triangulation.from_json(scene_dir / "triangulation.json")
@@ -165,10 +165,10 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
     exposure = methods[cnn].exposure if cnn in methods else 0.0  # every method's LDR conversion at the CNN's
     rows = []
     for height in heights:
-        times = {}
-        for name, method in methods.items():
-            timed = method if method.map_height == height else timing_twin(method, height)
-            times[name] = time_method(timed, path, repeats, exposure)["total_ms"]
+        twins = {name: method if method.map_height == height else timing_twin(method, height)
+                 for name, method in methods.items()}
+        times = dict(zip(twins, (t["total_ms"] for t in time_methods([(twin, repeats) for twin in twins.values()],
+                                                                      path, exposure))))
         rows.append({"scene": scene_dir.name, "map_size": f"{2 * height}x{height}", **{f"{k}_ms": v for k, v in times.items()},
                      "reproject_vs_idw": times[REPROJECT] / times[IDW],
                      **({f"reproject_vs_{cnn}": times[REPROJECT] / times[cnn]} if cnn in times else {})})

@@ -434,8 +434,11 @@ def faster_packet_mode(casters: list["MeshCaster"], origins: list, repeats: int 
         return time.perf_counter() - start
 
     cast_all(True), cast_all(False)  # compiles both kernels
-    coherent_s, single_s = (min(cast_all(mode) for _ in range(repeats)) for mode in (True, False))
-    return coherent_s <= single_s
+    seconds = {True: [], False: []}
+    for _ in range(repeats):  # the two modes alternating, so that a drift of the machine's speed hits both
+        for mode in seconds:
+            seconds[mode].append(cast_all(mode))
+    return min(seconds[True]) <= min(seconds[False])
 
 
 def tile_order(height: int, width: int, tile: int = RAY_TILE) -> np.ndarray:
