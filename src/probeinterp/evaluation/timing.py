@@ -47,8 +47,8 @@ def time_methods(timed: list[tuple], positions: np.ndarray, exposure: float, max
                  block: int = TIMING_BLOCK) -> list[dict]:
     """time_method of several (method, repeats) at once, taking turns: `block` predictions of each in every
     round, until each has its repeats (or its time cap), so that a ratio of two of them compares times taken
-    in the same seconds. On a shared machine whose speed drifts from second to second, two methods timed one
-    after the other differed by 20 % from run to run (reproject against CNN1 at 128 x 64). Each turn begins with
+    in the same seconds. On a shared machine whose speed drifts, two methods timed one after the other moved
+    by up to a third from job to job (reproject against CNN1 at 128 x 64, docs/methods.md). Each turn begins with
     untimed calls for SPIN_SETTLE_S, while the previous method's idle threads leave the cores, so that each
     method is timed as if it ran alone (waiting idle instead slowed the next calls down, IDW's too)."""
     positions = np.asarray(positions, dtype=np.float64)
