@@ -57,5 +57,6 @@ def torch_threads(count: int | None):
 
 # Idle worker threads keep spinning on the cores after their runtime's last task: Dr.Jit's (nanothread's
 # NANOTHREAD_MAX_IDLE_MS) for 20 ms, OpenMP's (torch) for a while too. Whatever runs next shares the cores with
-# them: CNN1 timed right after the warp at 128 x 64 ran up to 1.5 x slower.
+# them: CNN3's network on two threads, run right after each warp at 128 x 64, took 19 ms a frame with the warp,
+# against 5.4 ms alone and 3.6 ms for the warp alone (room).
 SPIN_SETTLE_S = 0.025
