@@ -1,3 +1,5 @@
+import time
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -279,51 +281,39 @@ def test_rough_sphere_of_a_constant_world_is_that_constant_and_a_bright_spot_spr
     assert fps > 0 and len(frames) == 2 and frames[0].shape == (33, 33, 3)
 
 
+class SleepingMethod:
+    """A method whose prediction sleeps `seconds` and is logged by name into `calls`: what timing sees of one."""
+
+    def __init__(self, name="slow", seconds=0.0, calls=None):
+        self.name, self.seconds, self.calls = name, seconds, calls if calls is not None else []
+
+    def prepare(self, position):
+        return position
+
+    def run(self, prepared):
+        self.calls.append(self.name)
+        time.sleep(self.seconds)
+        return np.zeros((2, 4, 3), np.float32)
+
+    def to_image(self, output, exposure):
+        return output
+
+
 def test_a_timing_cap_stops_a_slow_method_early_but_never_below_the_minimum(blends):
-    import time as clock
-
     from probeinterp.evaluation.timing import MIN_TIMED_REPEATS
-    class Slow:
-        def prepare(self, position):
-            return position
-
-        def run(self, prepared):
-            clock.sleep(0.002)
-            return np.zeros((2, 4, 3), np.float32)
-
-        def to_image(self, output, exposure):
-            return output
-
+    slow = SleepingMethod(seconds=0.002)
     positions = np.array([[3.0, 1, 4]])
-    assert time_method(Slow(), positions, 200, 0.0, max_seconds=0.001)["repeats"] == MIN_TIMED_REPEATS
-    capped = time_method(Slow(), positions, 200, 0.0, max_seconds=0.05)
+    assert time_method(slow, positions, 200, 0.0, max_seconds=0.001)["repeats"] == MIN_TIMED_REPEATS
+    capped = time_method(slow, positions, 200, 0.0, max_seconds=0.05)
     assert MIN_TIMED_REPEATS < capped["repeats"] < 200 and capped["total_ms"] >= 2.0
     assert time_method(blends["idw"], positions, 7, 0.0, max_seconds=10.0)["repeats"] == 7
 
 
 def test_methods_timed_together_take_turns_in_blocks_each_to_its_own_repeats(monkeypatch):
-    import time as clock
-
     from probeinterp.evaluation import timing
     calls = []
-
-    class Logged:
-        def __init__(self, name, seconds=0.0):
-            self.name, self.seconds = name, seconds
-
-        def prepare(self, position):
-            return position
-
-        def run(self, prepared):
-            calls.append(self.name)
-            clock.sleep(self.seconds)
-            return np.zeros((2, 4, 3), np.float32)
-
-        def to_image(self, output, exposure):
-            return output
-
+    fast, slow = SleepingMethod("fast", calls=calls), SleepingMethod("slow", 0.002, calls)
     positions = np.array([[3.0, 1, 4], [3.5, 1, 4], [4.0, 1, 3]])
-    fast, slow = Logged("fast"), Logged("slow", 0.002)
     monkeypatch.setattr(timing, "SPIN_SETTLE_S", 0.0)  # no untimed calls between turns: the turns alone
     times = timing.time_methods([(slow, 12), (fast, 30)], positions, 0.0)
     assert [t["repeats"] for t in times] == [12, 30]

@@ -52,9 +52,13 @@ def time_methods(timed: list[tuple], positions: np.ndarray, exposure: float, max
     untimed calls for SPIN_SETTLE_S, while the previous method's idle threads leave the cores, so that each
     method is timed as if it ran alone (waiting idle instead slowed the next calls down, IDW's too)."""
     positions = np.asarray(positions, dtype=np.float64)
+
+    def untimed(method, position) -> None:
+        method.to_image(method.run(method.prepare(position)), exposure)
+
     for method, _ in timed:
         for position in positions[:3]:  # warm-up: first-call allocations and lazy initialisation
-            method.to_image(method.run(method.prepare(position)), exposure)
+            untimed(method, position)
     sums = [{"total": 0.0, "predict": 0.0, "count": 0} for _ in timed]
 
     def done(times: dict, repeats: int) -> bool:
@@ -68,7 +72,7 @@ def time_methods(timed: list[tuple], positions: np.ndarray, exposure: float, max
             if len(timed) > 1:  # untimed calls until the previous method's idle threads have left the cores
                 settle = time.perf_counter() + SPIN_SETTLE_S
                 while time.perf_counter() < settle:
-                    method.to_image(method.run(method.prepare(positions[times["count"] % len(positions)])), exposure)
+                    untimed(method, positions[times["count"] % len(positions)])
             for _ in range(block):
                 if done(times, repeats):
                     break
@@ -229,7 +233,7 @@ def timing_rows(scene_name: str, methods: list, positions: np.ndarray, exposure:
                    "threads": getattr(timed, "threads", None) or torch.get_num_threads(), "weights": timed.inputs_label}
             base_ms = dict(zip(bases, (times["total_ms"] for times in base_times)))
             for name in baselines:
-                row |= {f"{name}_total_ms": base_ms.get(name, math.nan),
-                        f"total_vs_{name}": row["total_ms"] / base_ms.get(name, math.nan)}
+                ms = base_ms.get(name, math.nan)  # NaN: no baseline at this size
+                row |= {f"{name}_total_ms": ms, f"total_vs_{name}": row["total_ms"] / ms}
             rows.append(row)
     return rows
