@@ -8,8 +8,8 @@ from probeinterp.capture.render import PanoramaRenderer, capture, scene_geometry
 from probeinterp.core.panorama import PanoramaError, pixel_directions, read_exr, read_geometry, write_exr
 from probeinterp.evaluation.timing import timing_twin
 from probeinterp.methods.registry import build_model
-from probeinterp.methods.reproject import (RAY_NUDGE, MeshCaster, ProbeGeometry, Reprojection, faster_packet_mode,
-                                          feature_channels, features, tile_order, warp)
+from probeinterp.methods.reproject import (RAY_NUDGE, CastRays, MeshCaster, ProbeGeometry, Reprojection,
+                                          faster_packet_mode, feature_channels, features, tile_order, warp)
 from probeinterp.scene.triangulation import Triangulation
 
 H = 64
@@ -94,10 +94,12 @@ def test_tile_order_visits_every_pixel_once_tile_by_tile(height, width):
 def test_rays_cast_tile_by_tile_come_back_in_pixel_order():
     geometry = geometry_of([ROOM, FLOATING_BOX])
     k, query = 0, geometry.relative([0.3, 1.4, 0.2])
-    probe = (geometry.points[k] - geometry.origin, geometry.triangles(k), geometry.colours[k], ~geometry.valid[k],
-             geometry.directions)
-    tiled, in_rows = MeshCaster(*probe, tile_order(H, 2 * H)), MeshCaster(*probe)
-    for a, b in zip(tiled.cast(query), in_rows.cast(query)):
+    probe = (geometry.points[k] - geometry.origin, geometry.triangles(k), geometry.colours[k], ~geometry.valid[k])
+    tiled = CastRays(geometry.directions, tile_order(H, 2 * H))
+    assert CastRays(geometry.directions).slot is None  # in pixel order: nothing to gather back
+    in_tiles, in_rows = (MeshCaster(*probe, {True: rays, False: rays})
+                         for rays in (tiled, CastRays(geometry.directions)))
+    for a, b in zip(in_tiles.cast(query), in_rows.cast(query)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 
 

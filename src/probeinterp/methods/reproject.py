@@ -62,8 +62,8 @@ EDGE_FADE = 0.05
 # (at this weight and above it occludes fully): near a simplex's edge, where its weight goes to zero, what
 # only it sees fades out instead of vanishing at the edge.
 OCCLUSION_FADE = 0.1
-# The query's rays are cast in square tiles of this many pixels a side: rays that leave side by side traverse
-# a probe's BVH together in Embree's packets (at 512 x 256, a cast 15 % faster than in rows).
+# Cast as packets, the query's rays go out in square tiles of this many pixels a side: rays that leave side by
+# side traverse a probe's BVH together (at 512 x 256, a cast 15 % faster than in rows).
 RAY_TILE = 4
 
 
@@ -119,7 +119,7 @@ class ProbeGeometry:
         self.positions = np.asarray(positions, dtype=np.float64)
         self.directions = pixel_directions(h, w).reshape(h * w, 3)
         self.cast_directions = pixel_directions(h, w, np.full((h, w, 2), RAY_NUDGE)).reshape(h * w, 3)
-        self.ray_order = tile_order(h, w)  # the order every probe's caster casts the query's rays in
+        self.rays: dict[bool, CastRays] | None = None  # every probe's caster's (cast_rays), made with the views
         depths = np.asarray(depths, dtype=np.float64).reshape(n, h * w)
         self.valid = np.isfinite(depths)
         self.depths, self.normals = depths.astype(np.float32), np.asarray(normals, dtype=np.float32)
@@ -151,12 +151,13 @@ class ProbeGeometry:
         """Probe k's mesh and BVH (every probe's built at once, with their arrays, so that no query pays for one),
         all cast in the packet mode this machine runs faster (faster_packet_mode)."""
         if self._views is None:
+            self.rays = cast_rays(self.cast_directions, self.height, self.width)
             self._views = [ProbeView(self, k) for k in range(len(self.positions))]
-            self._arrays = ProbeArrays(self, self._views)
             coherent = faster_packet_mode([view.caster for view in self._views], [self.relative(point) for point in
                                                                                   self.between_neighbours()])
             for view in self._views:
                 view.caster.coherent = coherent
+            self._arrays = ProbeArrays(self, self._views)  # after the mode: the warp reads its rays' order
         return self._views[k]
 
     def between_neighbours(self) -> np.ndarray:
@@ -197,8 +198,7 @@ class ProbeView:
     def __init__(self, geometry: ProbeGeometry, k: int):
         triangles = geometry.triangles(k)
         vertices = geometry.points[k] - geometry.origin
-        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k],
-                                 geometry.cast_directions, geometry.ray_order)
+        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k], geometry.rays)
         inside = np.bincount(triangles.reshape(-1), minlength=len(vertices)) == 6
         self.splat_pixels = np.flatnonzero(geometry.valid[k] & ~inside)
         self.caster.trace(geometry.relative(geometry.positions[k]))  # compiles the cast kernel the warp runs
@@ -223,7 +223,7 @@ class ProbeArrays:
         self.values = {"faces": mi.UInt32(np.concatenate(faces + [np.zeros(3)]).astype(np.uint32)),
                        "maps": _vectors(mi, geometry.colours.reshape(-1, 3), mi.Color3f),
                        "sky": mi.Bool(~geometry.valid.reshape(-1)),
-                       "slot": views[0].caster.cast_slot,  # every probe casts in the same order
+                       "slot": views[0].caster.rays.slot,  # every probe casts in the same order
                        "splat_points": _vectors(mi, np.concatenate(points + [np.zeros((1, 3))]), mi.Point3f),
                        "splat_colours": _vectors(mi, np.concatenate(colours + [np.zeros((1, 3))]), mi.Color3f)}
         # each probe's offsets into them, opaque scalars (not literals: one kernel for every probe)
@@ -249,21 +249,21 @@ class ProbeArrays:
         return self._simplices[probes]
 
 
-def shade(hit, slot, faces, maps, sky, offsets: dict | None = None) -> tuple:
+def shade(hit, slot, pixels: int, faces, maps, sky, offsets: dict | None = None) -> tuple:
     """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays in pixel order, unevaluated, of one probe's
-    preliminary hits (t, triangle, u, v) in cast order (`slot`: where each pixel's ray is in it; None: the
-    probe has no mesh): where a ray hits the mesh, the distance and the corners' colours blended; where it
-    misses and the probe saw sky in that direction, the sky's colour at infinity; elsewhere not covered.
-    `faces`, `maps` and `sky` hold the probe's index buffer, map and sky mask at `offsets` (ProbeArrays), or
-    alone."""
+    preliminary hits (t, triangle, u, v; None: the probe has no mesh) of the query's `pixels` rays in cast
+    order (CastRays.slot: where each pixel's ray is in it, None: in pixel order): where a ray hits the mesh,
+    the distance and the corners' colours blended; where it misses and the probe saw sky in that direction,
+    the sky's colour at infinity; elsewhere not covered. `faces`, `maps` and `sky` hold the probe's index
+    buffer, map and sky mask at `offsets` (ProbeArrays), or alone."""
     mi, dr = mitsuba()
     face0, pixel0 = (offsets["face"], offsets["pixel"]) if offsets else (0, 0)
-    index = dr.arange(mi.UInt32, dr.width(slot)) + pixel0
+    index = dr.arange(mi.UInt32, pixels) + pixel0
     saw_sky = dr.gather(mi.Bool, sky, index)
     sky_colour = dr.select(saw_sky, dr.gather(mi.Color3f, maps, index), 0)
     if hit is None:
-        return saw_sky, dr.full(mi.Float, math.inf, dr.width(slot)), sky_colour
-    t, prim, u, v = (dr.gather(type(value), value, slot) for value in hit)  # back to pixel order
+        return saw_sky, dr.full(mi.Float, math.inf, pixels), sky_colour
+    t, prim, u, v = hit if slot is None else (dr.gather(type(value), value, slot) for value in hit)
     valid = t < math.inf  # +inf where the ray missed
     corners = [dr.gather(mi.UInt32, faces, face0 + prim * 3 + c, valid) for c in range(3)]
     blended = sum((dr.gather(mi.Color3f, maps, pixel0 + corner, valid) * weight
@@ -369,20 +369,39 @@ def _vectors(mi, array: np.ndarray, kind):
     return kind(*(mi.Float(c) for c in columns))
 
 
+class CastRays:
+    """The query's unit rays, one a pixel, in the order one packet mode casts them, and `slot`: where each
+    pixel's ray is in that order (None: in pixel order), to bring the hits back to pixel order."""
+
+    def __init__(self, directions: np.ndarray, order: np.ndarray | None = None):
+        """directions (p, 3) in pixel order; `order` (p,) the pixels in the order their rays are cast."""
+        mi, dr = mitsuba()
+        self.slot = None if order is None else mi.UInt32(np.argsort(order))
+        self.directions = _vectors(mi, directions if order is None else directions[order], mi.Vector3f)
+        dr.eval(self.directions, self.slot)
+
+
+def cast_rays(directions: np.ndarray, height: int, width: int) -> dict[bool, CastRays]:
+    """The rays of a height x width query map (directions (p, 3)) for each packet mode (MeshCaster.coherent):
+    packets tile by tile (tile_order), single rays in pixel order (a ray traversed alone gains nothing from
+    its neighbours, and its hits need no gather back: a warp 3-5 % faster at 128 x 64 on an AMD EPYC)."""
+    return {True: CastRays(directions, tile_order(height, width)), False: CastRays(directions)}
+
+
 class MeshCaster:
     """One probe's triangle mesh in a Mitsuba scene of its own (its BVH), ray cast from any origin through a
     fixed set of directions: the preliminary intersection (distance, triangle, barycentrics, the fast path),
     one Dr.Jit kernel a probe, compiled once, then shaded (`shade`). `coherent`: Embree traverses the rays as
-    packets (they share an origin and go out tile by tile) rather than one by one; the hits are the same."""
+    packets (they share an origin and go out tile by tile) rather than one by one (in pixel order); the hits
+    are the same."""
 
     coherent = True
 
     def __init__(self, vertices: np.ndarray, triangles: np.ndarray, colours: np.ndarray, sky: np.ndarray,
-                 directions: np.ndarray, order: np.ndarray | None = None):
+                 rays: dict[bool, CastRays]):
         """vertices (p, 3) a probe's pixels' points, triangles (t, 3) indices into them, colours (p, 3) its
-        map, sky (p,) where it saw sky, directions (p, 3) the unit rays cast (the same pixels); `order` (p,)
-        the pixels in the order their rays are cast (tile_order; by default as given), the results coming
-        back in pixel order."""
+        map, sky (p,) where it saw sky; `rays` the unit rays cast (the same pixels) in each packet mode's
+        order (cast_rays), the results coming back in pixel order."""
         self.mi, self.dr = mi, dr = mitsuba()
         self.scene, self.faces = None, mi.UInt32()
         if len(triangles):
@@ -391,10 +410,13 @@ class MeshCaster:
             self.faces = mi.traverse(mesh)["faces"]  # the mesh's own index buffer, for the colour gather
         self.map = _vectors(mi, colours, mi.Color3f)  # the probe's own map
         self.sky = mi.Bool(np.asarray(sky, dtype=bool))
-        order = np.arange(len(directions)) if order is None else np.asarray(order)
-        self.cast_directions = _vectors(mi, directions[order], mi.Vector3f)
-        self.cast_slot = mi.UInt32(np.argsort(order))  # where each pixel's ray is in the cast order
-        dr.eval(self.faces, self.map, self.sky, self.cast_directions, self.cast_slot)
+        self._rays = rays
+        dr.eval(self.faces, self.map, self.sky)
+
+    @property
+    def rays(self) -> CastRays:
+        """The rays in the order of the packet mode cast in."""
+        return self._rays[self.coherent]
 
     def trace(self, origin) -> tuple | None:
         """(t, triangle, u, v) Dr.Jit arrays, evaluated, in cast order: the first hits of the rays from `origin`
@@ -404,13 +426,13 @@ class MeshCaster:
         mi, dr = self.mi, self.dr
         # opaque: the origin is not baked into the kernel as a literal: one compiled kernel for every query
         origin = origin if isinstance(origin, mi.Point3f) else dr.opaque(mi.Point3f, list(origin))
-        hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.cast_directions), coherent=self.coherent)
+        hit = self.scene.ray_intersect_preliminary(mi.Ray3f(origin, self.rays.directions), coherent=self.coherent)
         dr.eval(hit.t, hit.prim_index, hit.prim_uv)  # the cast alone: shading gathers from it
         return hit.t, hit.prim_index, hit.prim_uv.x, hit.prim_uv.y
 
     def cast(self, origin) -> tuple:
         """(covered (p,), depth (p,), colour (p, 3)) Dr.Jit arrays, evaluated: `shade` of the rays from `origin`."""
-        shaded = shade(self.trace(origin), self.cast_slot, self.faces, self.map, self.sky)
+        shaded = shade(self.trace(origin), self.rays.slot, self.dr.width(self.sky), self.faces, self.map, self.sky)
         self.dr.eval(*shaded)
         return shaded
 
@@ -527,7 +549,8 @@ def blend_casts(arrays: dict, hits: list, offsets: list, lanes: dict | None, que
               else [None] * len(hits))
     nothing = dr.zeros(mi.Float, pixels), dr.full(mi.Float, math.inf, pixels), dr.zeros(mi.Color3f, pixels)
     views = [nothing if hit is SKIPPED else
-             nearest_fragment(shade(hit, arrays["slot"], arrays["faces"], arrays["maps"], arrays["sky"], at), layer)
+             nearest_fragment(shade(hit, arrays["slot"], pixels, arrays["faces"], arrays["maps"], arrays["sky"], at),
+                              layer)
              for hit, at, layer in zip(hits, offsets, layers)]
     index = dr.arange(mi.UInt32, pixels)
     maps = [dr.gather(mi.Color3f, arrays["maps"], index + at["pixel"]) for at in offsets]
