@@ -119,7 +119,7 @@ class ProbeGeometry:
         self.positions = np.asarray(positions, dtype=np.float64)
         self.directions = pixel_directions(h, w).reshape(h * w, 3)
         self.cast_directions = pixel_directions(h, w, np.full((h, w, 2), RAY_NUDGE)).reshape(h * w, 3)
-        self.rays: dict[bool, CastRays] | None = None  # every probe's caster's (cast_rays), made with the views
+        self.rays: dict[bool, CastRays] | None = None  # each packet mode's rays (cast_rays), made with the views
         depths = np.asarray(depths, dtype=np.float64).reshape(n, h * w)
         self.valid = np.isfinite(depths)
         self.depths, self.normals = depths.astype(np.float32), np.asarray(normals, dtype=np.float32)
@@ -415,7 +415,7 @@ class MeshCaster:
 
     @property
     def rays(self) -> CastRays:
-        """The rays in the order of the packet mode cast in."""
+        """The rays in the order this caster's packet mode casts them."""
         return self._rays[self.coherent]
 
     def trace(self, origin) -> tuple | None:
