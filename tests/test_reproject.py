@@ -95,10 +95,9 @@ def test_rays_cast_tile_by_tile_come_back_in_pixel_order():
     geometry = geometry_of([ROOM, FLOATING_BOX])
     k, query = 0, geometry.relative([0.3, 1.4, 0.2])
     probe = (geometry.points[k] - geometry.origin, geometry.triangles(k), geometry.colours[k], ~geometry.valid[k])
-    tiled = CastRays(geometry.directions, tile_order(H, 2 * H))
-    assert CastRays(geometry.directions).slot is None  # in pixel order: nothing to gather back
-    in_tiles, in_rows = (MeshCaster(*probe, {True: rays, False: rays})
-                         for rays in (tiled, CastRays(geometry.directions)))
+    tiled, in_pixel_order = CastRays(geometry.directions, tile_order(H, 2 * H)), CastRays(geometry.directions)
+    assert in_pixel_order.slot is None  # nothing to gather back
+    in_tiles, in_rows = (MeshCaster(*probe, {True: rays, False: rays}) for rays in (tiled, in_pixel_order))
     for a, b in zip(in_tiles.cast(query), in_rows.cast(query)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
 

@@ -119,7 +119,6 @@ class ProbeGeometry:
         self.positions = np.asarray(positions, dtype=np.float64)
         self.directions = pixel_directions(h, w).reshape(h * w, 3)
         self.cast_directions = pixel_directions(h, w, np.full((h, w, 2), RAY_NUDGE)).reshape(h * w, 3)
-        self.rays: dict[bool, CastRays] | None = None  # each packet mode's rays (cast_rays), made with the views
         depths = np.asarray(depths, dtype=np.float64).reshape(n, h * w)
         self.valid = np.isfinite(depths)
         self.depths, self.normals = depths.astype(np.float32), np.asarray(normals, dtype=np.float32)
@@ -151,8 +150,8 @@ class ProbeGeometry:
         """Probe k's mesh and BVH (every probe's built at once, with their arrays, so that no query pays for one),
         all cast in the packet mode this machine runs faster (faster_packet_mode)."""
         if self._views is None:
-            self.rays = cast_rays(self.cast_directions, self.height, self.width)
-            self._views = [ProbeView(self, k) for k in range(len(self.positions))]
+            rays = cast_rays(self.cast_directions, self.height, self.width)  # every caster's, in each mode's order
+            self._views = [ProbeView(self, k, rays) for k in range(len(self.positions))]
             coherent = faster_packet_mode([view.caster for view in self._views], [self.relative(point) for point in
                                                                                   self.between_neighbours()])
             for view in self._views:
@@ -195,10 +194,10 @@ class ProbeView:
     would always lie behind it. (From the probe itself the mesh is a height field over the pixels' directions,
     so it shows every vertex of its triangles.)"""
 
-    def __init__(self, geometry: ProbeGeometry, k: int):
+    def __init__(self, geometry: ProbeGeometry, k: int, rays: dict[bool, CastRays]):
         triangles = geometry.triangles(k)
         vertices = geometry.points[k] - geometry.origin
-        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k], geometry.rays)
+        self.caster = MeshCaster(vertices, triangles, geometry.colours[k], ~geometry.valid[k], rays)
         inside = np.bincount(triangles.reshape(-1), minlength=len(vertices)) == 6
         self.splat_pixels = np.flatnonzero(geometry.valid[k] & ~inside)
         self.caster.trace(geometry.relative(geometry.positions[k]))  # compiles the cast kernel the warp runs
