@@ -28,3 +28,4 @@ study:  # CI covers a three-setting CNN study (config/study.yaml), one on a capt
   validation: 0.2
   patience: 1
   settings: {default: {}, ssim_loss: {loss: mse+ssim, loss_weight: 0.2}, map_x2: {map_height: 64}}
+probe_study: {scenes: [building], scales: [2]}  # CI covers the probe-resolution study, on the CNN study's map_x2 probes

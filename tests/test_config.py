@@ -157,7 +157,7 @@ def test_a_scene_of_its_own_grid_subsample_thins_that_scene_alone(make_scene, mi
     assert scene_config(config, ["grid"], "full") == {"scenes_dir": config["scenes_dir"], "grid_subsample": 1}
     assert scene_config(config, ["grid"])["grid_subsample_by_scene"] == {"coarse": 2}
     config |= {"speed": dict(config["speed"], variants=[]), "study": dict(config["study"], scenes=[], settings={}),
-               "stack_of_planes": {"scenes": []}}
+               "stack_of_planes": {"scenes": []}, "probe_study": {"scenes": []}}
     validate_config(dict(config, scenes=["coarse", "full"]))
     with pytest.raises(ConfigError, match=r"grid_subsample_by_scene: 'cooarse' names no scene file in .*scenes/"):
         validate_config(dict(config, scenes=["coarse"], grid_subsample_by_scene={"cooarse": 2}))

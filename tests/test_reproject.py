@@ -208,6 +208,27 @@ def test_the_reprojection_method_matches_the_warp_and_is_timed_on_resized_probes
     assert unit.shape == (feature_channels(3), H, 2 * H) and unit.min() >= 0 and unit.max() <= 1
 
 
+def test_probes_finer_than_the_map_are_warped_at_their_size_and_box_filtered_as_a_capture_integrates():
+    h, query = 16, np.array([0.3, 1.2, -0.4])
+    triangulation = one_triangle()
+    plain = Reprojection(geometry_of([ROOM], height=h), triangulation)
+    fine = Reprojection(geometry_of([ROOM], height=2 * h), triangulation, map_height=h)
+    assert (fine.map_height, fine.supersampling, plain.supersampling) == (h, 2, 1) and "2x2 rays" in fine.variant
+    mapped = fine.predict(query)
+    assert mapped.shape == (h, 2 * h, 3)
+    full = fine.warp(fine.prepare(query)).result  # the warp itself stays at the probes' size (CNN3's features)
+    np.testing.assert_allclose(mapped, full.reshape(h, 2, 2 * h, 2, 3).mean(axis=(1, 3)), atol=1e-6)
+    # against the pixel-integrated truth (8 x 8 rays a pixel), four rays a pixel on finer probes err 3.5 x less
+    # than one ray through each pixel centre, and less than the exact radiance at the pixel centres
+    truth = cast(query, [ROOM], 8 * h)[0].reshape(h, 8, 2 * h, 8, 3).mean(axis=(1, 3))
+    fine_error, plain_error = (np.abs(m - truth).mean() for m in (mapped, plain.predict(query)))
+    assert fine_error < 0.4 * plain_error and fine_error < np.abs(cast(query, [ROOM], h)[0] - truth).mean()
+    twin = timing_twin(fine, 2 * h)  # timed at another size, the probes stay twice as fine
+    assert twin.map_height == 2 * h and twin.geometry.height == 4 * h and twin.supersampling == 2
+    with pytest.raises(ValueError, match="a map of height 24 from probes of height 32"):
+        Reprojection(fine.geometry, triangulation, map_height=24)
+
+
 def test_cnn3_starts_as_the_reprojection_it_refines():
     model = build_model("cnn3", H, width=4, fc_out=0, in_features=feature_channels(3))
     inputs = torch.rand(2, feature_channels(3), H, 2 * H)

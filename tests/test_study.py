@@ -8,6 +8,7 @@ from probeinterp.evaluation.metrics import TABLE_METRICS
 from probeinterp.evaluation.study import describe_changes, study_rows
 from probeinterp.scene.config import (
     ConfigError,
+    probe_study_capture,
     study_capture,
     study_capture_config,
     study_captures,
@@ -52,6 +53,21 @@ def test_a_capture_factor_trains_on_a_capture_of_its_own_and_changes_nothing_els
     assert config["render"]["height"] == 64 and config["grid_subsample"] == 2  # the config itself is untouched
     base = config["training"]["cnn1"]
     assert study_settings(config, "map_x2_again", base) == base | {"validation": 0.15, "patience": 0, "stages": 4}
+
+
+def test_the_probe_study_reads_its_finer_probes_from_study_captures_shared_with_the_cnn_study():
+    config = validate_config({"scenes": ["room"], "grid_subsample": 2,
+                              "study": {"scenes": ["room"], "settings": {"map_x2": {"map_height": 128}}},
+                              "probe_study": {"scenes": ["room"], "scales": [2]}})
+    assert probe_study_capture(config, 2) == "h128_g2"
+    assert study_captures(config) == ["h128_g2"]  # the CNN study's map_x2 capture, once
+    off = validate_config({"scenes": ["room"], "probe_study": {"scales": [2]}})  # no scenes: nothing captured
+    assert study_captures(off) == []
+    with pytest.raises(ConfigError, match="probe_study.scenes: 'forest' is not in scenes"):
+        validate_config({"scenes": ["room"], "probe_study": {"scenes": ["forest"]}})
+    for scale, message in ((1, "1 is less than the minimum of 2"), (4, "4 is greater than the maximum of 2")):
+        with pytest.raises(ConfigError, match=message):
+            validate_config({"scenes": ["room"], "probe_study": {"scenes": ["room"], "scales": [scale]}})
 
 
 @pytest.mark.parametrize("study, message", [

@@ -171,6 +171,20 @@ def test_cnn_study_paper_comparison_and_sharpness(mini_results):
 
 
 @pytest.mark.smoke
+def test_probe_study(mini_results):
+    study = pd.read_csv(mini_results / "tables" / "probe_study.csv")  # config/mini.yaml: building, scale 2
+    assert list(zip(study["method"], study["probe_size"])) == [
+        ("idw", "64x32"), ("reproject", "64x32"), ("idw", "128x64"), ("reproject", "128x64"), ("noise_floor", "64x32")]
+    heldout = pd.read_csv(mini_results / "tables" / "heldout_points.csv").query("scene == 'building'")
+    default = study[study["probe_scale"] == 1].set_index("method")["mse"]
+    # on the default capture's probes, the held-out table's scores (reproject's up to its atomics' float order)
+    for method, mse in heldout.groupby("method")["mse"].mean()[["idw", "reproject", "noise_floor"]].items():
+        assert default[method] == pytest.approx(mse, rel=1e-3)
+    timed = study[study["method"] != "noise_floor"]
+    assert (timed["total_ms"] > 0).all() and timed["total_vs_reproject"].notna().all()
+
+
+@pytest.mark.smoke
 def test_timing_and_tradeoff_tables(mini_results):
     timing = pd.read_csv(mini_results / "tables" / "timing.csv")
     assert {"total_ms", "predict_ms", "device", "threads", "batch_size", "map_size"} <= set(timing.columns)

@@ -20,6 +20,7 @@ set-threads:
   speed_scene: 8
   evaluate_variant: 8
   evaluate_compression: 8
+  evaluate_probe_study: 8
 
 # Per rule: mem_mb (MB), runtime (minutes), gpu (count). GPU rules: training (CUDA where training.device
 # auto finds it) and the timings, which time torch on the device training used (paper section 4.2).
@@ -34,6 +35,7 @@ set-resources:
   train_study:          {mem_mb: 16000, runtime: 2880, gpu: 1}
   evaluate_study:       {mem_mb: 8000, runtime: 60}
   table_study:          {mem_mb: 2000, runtime: 15}
+  evaluate_probe_study: {mem_mb: 16000, runtime: 120}  # reproject's twins on 1024 x 512 probes: 5 GB at 128 x 64 maps
   table_training:       {mem_mb: 2000, runtime: 15}
   figure_loss_curves:   {mem_mb: 2000, runtime: 15}
   predict:              {mem_mb: 8000, runtime: 60}

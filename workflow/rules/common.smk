@@ -16,6 +16,8 @@ config.update(pi_config.validate_config(config, "config"))
 SCENES = {name: pi_config.load_scene(name, config) for name in config["scenes"]}
 VOLUME_SCENES = [name for name, scene in SCENES.items() if scene.dimension == 3]
 STACK_SCENES = config["stack_of_planes"]["scenes"]
+PROBE_STUDY_SCENES = config["probe_study"]["scenes"]
+PROBE_STUDY_SCALES = [1, *config["probe_study"]["scales"]]  # 1: the default capture's probes
 for _name in STACK_SCENES:
     if _name not in VOLUME_SCENES:
         raise ValueError(f"config: stack_of_planes.scenes: '{_name}' is not a volume scene of this config "
@@ -153,6 +155,15 @@ def get_study_scene_config(wildcards):
     return pi_config.scene_config(pi_config.study_capture_config(config, wildcards.study_capture), ["grid"])
 
 
+def get_probe_study_probes(wildcards):
+    """The probe study's probes of a scene, one capture a scale (PROBE_STUDY_SCALES): the default capture's,
+    then the finer study captures'."""
+    scene = get_scene(wildcards).name
+    return [f"results/{scene}/probes"] + [
+        f"results/{scene}/study/captures/{pi_config.probe_study_capture(config, scale)}/probes"
+        for scale in PROBE_STUDY_SCALES[1:]]
+
+
 def get_study_runs():
     """Every study model with the files its table row is made of: its scores and training summary, and the
     scene's own tables that hold IDW's and the noise floor's scores at the same points."""
@@ -226,8 +237,9 @@ def get_plane_models(wildcards):
 
 
 def get_table_inputs(wildcards):
-    """One table's per-scene files: every scene's, or for the stack of planes the scenes it is run for."""
-    scenes = STACK_SCENES if wildcards.table == "stack" else SCENES
+    """One table's per-scene files: every scene's, or for the stack of planes and the probe study the scenes
+    each is run for."""
+    scenes = {"stack": STACK_SCENES, "probe_study": PROBE_STUDY_SCENES}.get(wildcards.table, SCENES)
     return expand("results/{scene}/tables/{table}.csv", scene=scenes, table=wildcards.table)
 
 
@@ -259,6 +271,7 @@ def get_final_outputs():
         "results/tables/paper_comparison.csv",
         *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
         *(["results/tables/stack.csv"] if STACK_SCENES else []),
+        *(["results/tables/probe_study.csv"] if PROBE_STUDY_SCENES else []),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),

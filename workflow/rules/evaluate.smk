@@ -80,7 +80,8 @@ rule combine_table:
         report("results/tables/{table}.csv", caption="../report/accuracy.rst", category="Accuracy",
                labels={"table": "{table}"}),
     wildcard_constraints:
-        table="mse|lpips|flip|sharpness|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack",
+        table="mse|lpips|flip|sharpness|heldout|heldout_points|coverage|timing|fps|smoothness|compression|stack"
+        "|probe_study",
     params:
         code=code_of("combine_table.py"),
     log:

@@ -105,3 +105,34 @@ rule table_study:
         CONDA_ENV
     script:
         "../scripts/table_study.py"
+
+
+rule evaluate_probe_study:
+    """IDW and reproject on the default capture's probes and on finer ones (config/probe_study.yaml): scored at
+    the held-out points beside the noise floor, and timed in turns with nothing else running, at the map's size
+    and (timing twins over the scene's own depth) at speed.full_size_height."""
+    input:
+        probes=get_probe_study_probes,
+        scene=get_scene_file,
+        triangulation="results/{scene}/triangulation.json",
+        heldout="results/{scene}/heldout",
+        repeat="results/{scene}/heldout-repeat",
+    output:
+        "results/{scene}/tables/probe_study.csv",
+    params:
+        scene=get_scene_config("points", "heldout"),
+        scales=PROBE_STUDY_SCALES,
+        height=config["render"]["height"],
+        speed={key: config["speed"].get(key) for key in ("repeats", "loop_frames", "max_timing_s", "full_size_height",
+                                                          "full_size_repeats")},
+        max_depth=config["render"]["max_depth"],
+        code=code_of("evaluate_probe_study.py"),
+    threads: WHOLE_MACHINE  # timings are taken with nothing else running
+    log:
+        "results/logs/study/{scene}/probe_study.log",
+    benchmark:
+        "results/benchmarks/study/{scene}/probe_study.tsv"
+    conda:
+        CONDA_ENV
+    script:
+        "../scripts/evaluate_probe_study.py"

@@ -122,23 +122,25 @@ def _(method: Reprojection, height: int, seed: int = 0, shared: dict | None = No
     (triangles kept, splats, pixels they cover), not the radiance. Their depth and normals are the scene's
     own at that size (`probe_geometry`, one ray a pixel: what a capture at that size stores), or without a
     scene the captured ones upsampled to the nearest pixel, whose blocks break surfaces a real capture keeps
-    whole (room at 512 x 256: 1.6 x the splats and 8 % more time)."""
+    whole (room at 512 x 256: 1.6 x the splats and 8 % more time). Probes finer than the map stay as much finer."""
     g = method.geometry
-    key = (g.depths.tobytes(), g.positions.tobytes(), height, seed)  # a CNN3 file's geometry is the probes'
+    # a CNN3 file's geometry is the probes'
+    key = (g.depths.tobytes(), g.positions.tobytes(), height, method.supersampling, seed)
     if shared is not None and key in shared:
         return shared[key]
+    probe_height = height * method.supersampling
     if probe_geometry is not None:
-        depths, normals = probe_geometry(g.positions, height)
-        label = f"probes' depth cast in the scene at {2 * height}x{height}, random radiance ({TIMING_ONLY})"
+        depths, normals = probe_geometry(g.positions, probe_height)
+        label = f"probes' depth cast in the scene at {2 * probe_height}x{probe_height}, random radiance ({TIMING_ONLY})"
     else:
-        factor = height / g.height
-        rows = np.minimum((np.arange(height) / factor).astype(int), g.height - 1)
-        cols = np.minimum((np.arange(2 * height) / factor).astype(int), g.width - 1)
+        factor = probe_height / g.height
+        rows = np.minimum((np.arange(probe_height) / factor).astype(int), g.height - 1)
+        cols = np.minimum((np.arange(2 * probe_height) / factor).astype(int), g.width - 1)
         depths = g.depths.reshape(-1, g.height, g.width)[:, rows][:, :, cols]
         normals = g.normals.reshape(-1, g.height, g.width, 3)[:, rows][:, :, cols]
         label = f"probes upsampled from {g.height} rows, random radiance ({TIMING_ONLY})"
     maps = np.random.default_rng(seed).uniform(0, 2, (*depths.shape, 3)).astype(np.float32)
-    twin = Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation, label)
+    twin = Reprojection(ProbeGeometry(maps, depths, normals, g.positions), method.triangulation, label, height)
     if shared is not None:
         shared[key] = twin
     return twin

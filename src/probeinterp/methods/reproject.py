@@ -29,7 +29,7 @@ import numpy as np
 
 from ..core.encoding import encode, to_unit
 from ..core.names import REPROJECT
-from ..core.panorama import pixel_directions, read_exr, read_geometry
+from ..core.panorama import box_downsample, pixel_directions, read_exr, read_geometry
 from ..scene.backend import mitsuba
 from ..scene.triangulation import Triangulation, idw_weights
 from .protocol import HdrMethod
@@ -582,20 +582,37 @@ def blend_casts(arrays: dict, hits: list, offsets: list, lanes: dict | None, que
 
 
 class Reprojection(HdrMethod):
-    """The `reproject` method: the enclosing simplex's probes warped to the query (see the module)."""
+    """The `reproject` method: the enclosing simplex's probes warped to the query (see the module).
+
+    Its map has the probes' size, or with `map_height` an integer fraction of it (probes captured finer than
+    the map, docs/methods.md "Probes finer than the map"): the warp then runs at the probes' size, so that each
+    map pixel gets `supersampling` x `supersampling` rays, and its result is box-filtered to the map, as a capture
+    integrates a pixel. `warp` (CNN3's features) stays at the probes' size."""
 
     name = REPROJECT
-    variant = "Mitsuba ray casting + Dr.Jit fp32"
 
-    def __init__(self, geometry: ProbeGeometry, triangulation: Triangulation, inputs_label: str = "captured probes"):
+    def __init__(self, geometry: ProbeGeometry, triangulation: Triangulation, inputs_label: str = "captured probes",
+                 map_height: int | None = None):
         self.geometry, self.triangulation, self.inputs_label = geometry, triangulation, inputs_label
+        self._map_height = map_height or geometry.height
+        self.supersampling = geometry.height // self._map_height
+        if self.supersampling < 1 or self.supersampling * self._map_height != geometry.height:
+            raise ValueError(f"reproject: a map of height {self._map_height} from probes of height "
+                             f"{geometry.height}: the probes' height must be a multiple of the map's")
 
     @property
     def map_height(self) -> int:
-        return self.geometry.height
+        return self._map_height
+
+    @property
+    def variant(self) -> str:
+        k = self.supersampling
+        finer = f", probes at {k}x the map, {k}x{k} rays a pixel" if k > 1 else ""
+        return f"Mitsuba ray casting + Dr.Jit fp32{finer}"
 
     @classmethod
-    def from_files(cls, probes_dir: str | Path, triangulation: Triangulation) -> "Reprojection":
+    def from_files(cls, probes_dir: str | Path, triangulation: Triangulation,
+                   map_height: int | None = None) -> "Reprojection":
         maps, depths, normals, positions = [], [], [], []
         for i in triangulation.ids:
             path = Path(probes_dir) / f"{i}.exr"
@@ -605,7 +622,7 @@ class Reprojection(HdrMethod):
                 raise ValueError(f"{path}: no capturePosition attribute; re-capture the probes")
             maps.append(rgb), depths.append(depth), normals.append(normal), positions.append(position)
         return cls(ProbeGeometry(np.stack(maps), np.stack(depths), np.stack(normals), np.stack(positions)),
-                   triangulation)
+                   triangulation, map_height=map_height)
 
     def prepare(self, position) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(probe indices, blend_weights, position): the probes of the simplex around the query (the closest
@@ -621,7 +638,10 @@ class Reprojection(HdrMethod):
 
     def run(self, prepared) -> np.ndarray:
         probes, weights, position = prepared
-        return warp(self.geometry, probes, weights, position, everything=False).result
+        result = warp(self.geometry, probes, weights, position, everything=False).result
+        if self.supersampling == 1:
+            return result
+        return box_downsample(result.transpose(2, 0, 1)[None], self._map_height)[0].transpose(1, 2, 0)
 
 
 def blend_weights(idw: np.ndarray, barycentric: np.ndarray) -> np.ndarray:

@@ -98,6 +98,10 @@ def validate_config(config: dict, source: str = "config") -> dict:
     if any(b <= a for a, b in zip(roughness, roughness[1:])):
         raise ConfigError(f"{source}: engine.roughness: {roughness} must increase strictly (one mip level each)")
     _check_study(config, source)
+    for scene in config["probe_study"]["scenes"]:
+        if scene not in config["scenes"]:
+            raise ConfigError(f"{source}: probe_study.scenes: '{scene}' is not in scenes (the study scores at its "
+                              f"held-out points)")
     return config
 
 
@@ -166,9 +170,17 @@ def study_capture(config: dict, setting: str) -> str | None:
 
 
 def study_captures(config: dict) -> list[str]:
-    """Every capture of its own that a study setting trains on (study_capture), each once."""
-    return sorted({name for setting in config["study"]["settings"]
-                   if (name := study_capture(config, setting)) is not None})
+    """Every capture of its own that a study setting trains on (study_capture), and the probe study's finer
+    probes (probe_study_capture), each once."""
+    trained = {name for setting in config["study"]["settings"] if (name := study_capture(config, setting)) is not None}
+    study = config["probe_study"]
+    return sorted(trained | {probe_study_capture(config, scale) for scale in study["scales"] if study["scenes"]})
+
+
+def probe_study_capture(config: dict, scale: int) -> str:
+    """The study capture (study_capture_config) whose probes the probe study's `scale` reads: the map height
+    times scale, at the default grid (which its probes do not depend on)."""
+    return f"h{scale * config['render']['height']}_g{config['grid_subsample']}"
 
 
 def study_capture_config(config: dict, capture: str) -> dict:

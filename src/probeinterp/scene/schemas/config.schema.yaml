@@ -134,6 +134,14 @@ properties:
             map_height: {type: integer, minimum: 32, multipleOf: 32, description: "capture the probes and the training grid at this map height (the width twice it) and train there; scored box-filtered to render.height"}
             grid_subsample: {type: integer, minimum: 1, description: "capture the training grid at this subsampling and train on it (1: the paper's grid)"}
             loss_weight: {type: number, minimum: 0}
+  probe_study:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "the probe-resolution study (config/probe_study.yaml): reproject and IDW on probes captured at multiples of the map size, scored at the held-out points and timed"
+    properties:
+      scenes: {type: array, uniqueItems: true, default: [], items: {type: string}, description: scenes of `scenes` it captures finer probes of}
+      scales: {type: array, uniqueItems: true, default: [2], items: {type: integer, minimum: 2, maximum: 2}, description: "probe sizes as multiples of the map size, each beside the default capture's (1): the warp casts scale x scale rays a map pixel. At most 2: timed at speed.full_size_height, probes 4 x finer would be 2048 x 1024, about 100 M triangles a scene"}
   speed:
     type: object
     additionalProperties: false
