@@ -61,6 +61,22 @@ def test_the_tradeoff_table_takes_any_number_of_variant_tables_none_included():
     assert both.set_index("method")["pareto"].to_dict() == {"idw": True, "cnn1": True, "cnn1 int8": False}
 
 
+def test_the_probe_studys_finer_probes_are_trade_off_points_of_their_own():
+    from probeinterp.evaluation.tables import probe_study_variants, tradeoff_table
+    study = pd.DataFrame({"scene": "s", "method": ["idw", "reproject", "idw", "reproject", "noise_floor"],
+                          "probe_scale": [1, 1, 2, 2, 1], "total_ms": [1.0, 2.0, 1.1, 8.0, None],
+                          "predict_ms": [0.1, 1.5, 0.1, 7.0, None], "mse": [100.0, 20.0, 98.0, 8.0, 4.0],
+                          "flip": [0.3, 0.1, 0.3, 0.05, 0.02], "lpips": [0.2, 0.1, 0.2, 0.05, 0.01]})
+    rows = probe_study_variants(study)  # the default probes' rows are the timing table's own; no noise floor
+    assert list(rows["method"]) == ["idw (probes 2x)", "reproject (probes 2x)"]
+    assert list(rows["heldout_mse"]) == [98.0, 8.0] and list(rows["heldout_lpips"]) == [0.2, 0.05]
+    timing = pd.DataFrame({"scene": "s", "method": ["idw"], "variant": ["numpy fp32"], "total_ms": [1.0],
+                           "predict_ms": [0.1], "weights": "captured probes"})
+    heldout = pd.DataFrame({"scene": "s", "method": "idw", "metric": ["mse", "flip", "lpips"], "mean": [100, 0.3, 0.2]})
+    pareto = tradeoff_table(timing, heldout, [rows]).set_index("method")["pareto"].to_dict()
+    assert pareto == {"idw": True, "idw (probes 2x)": True, "reproject (probes 2x)": True}
+
+
 def test_the_loss_table_has_the_validation_columns_empty_where_a_model_had_no_split():
     from probeinterp.evaluation.tables import loss_table
     common = {"scene": "room", "width": 24, "parameters": 10, "epochs": 100, "samples": 70, "encoding": "ldr",

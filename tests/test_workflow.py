@@ -198,8 +198,10 @@ def test_timing_and_tradeoff_tables(mini_results):
     assert full[full["method"] == "cnn3"]["variant"].str.contains("correction at 64x32").all()
     assert (timing["total_vs_idw"] > 0).all() and timing["idw_total_ms"].notna().all()
     tradeoff = pd.read_csv(mini_results / "tables" / "tradeoff.csv")
-    # every method of every scene, the one variant and 4 compressed variants of CNN1 and CNN2
-    assert len(tradeoff) == N * len(METHODS) + 1 + N * 2 * 4
+    # every method of every scene, the one variant, 4 compressed variants of CNN1 and CNN2, and the probe study's
+    # two methods on building's finer probes
+    assert len(tradeoff) == N * len(METHODS) + 1 + N * 2 * 4 + 2
+    assert {"idw (probes 2x)", "reproject (probes 2x)"} <= set(tradeoff[tradeoff["scene"] == "building"]["method"])
     assert tradeoff[["total_ms", "predict_ms", "heldout_mse", "heldout_flip", "heldout_lpips"]].notna().all().all()
 
 

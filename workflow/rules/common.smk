@@ -211,6 +211,11 @@ def get_compression_table():
     return ["results/tables/compression.csv"] if COMPRESSION_VARIANTS else []
 
 
+def get_probe_study_table():
+    """The probe study's table where the config runs it (its finer probes are trade-off points), else nothing."""
+    return ["results/tables/probe_study.csv"] if PROBE_STUDY_SCENES else []
+
+
 def get_compression_inputs(wildcards):
     """Each compressed model's files: its torch model and ONNX export, and the variants the config asks for."""
     scene = get_scene(wildcards).name
@@ -271,7 +276,7 @@ def get_final_outputs():
         "results/tables/paper_comparison.csv",
         *(["results/figures/error_by_height.png"] if VOLUME_SCENES else []),
         *(["results/tables/stack.csv"] if STACK_SCENES else []),
-        *(["results/tables/probe_study.csv"] if PROBE_STUDY_SCENES else []),
+        *get_probe_study_table(),
         "results/figures/predictions.png",
         "results/figures/error_maps.png",
         *expand("results/tables/{table}.csv", table=["timing", "fps", "smoothness", "tradeoff"]),

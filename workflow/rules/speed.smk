@@ -38,6 +38,7 @@ rule tradeoff:
         heldout="results/tables/heldout.csv",
         variants=get_variant_tables(),
         compression=get_compression_table(),
+        probe_study=get_probe_study_table(),
     output:
         table=report("results/tables/tradeoff.csv", caption="../report/tradeoff.rst", category="Speed"),
         figure=report("results/figures/tradeoff.png", caption="../report/tradeoff.rst", category="Speed"),

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import pandas as pd
 
 from ..core.atomic import atomic_path, write_text
-from ..core.names import IDW, STACKED_MODEL, TIMING_ONLY
+from ..core.names import IDW, NOISE_FLOOR, STACKED_MODEL, TIMING_ONLY
 from .metrics import ACCURACY_METRICS, TABLE_METRICS
 
 
@@ -111,6 +111,14 @@ def compressed_variants(compression: pd.DataFrame) -> pd.DataFrame:
     and optimised rows are the models' own, already in the timing table)."""
     rows = compression[~compression["variant"].isin(["fp32", "optimised"])]
     return rows.assign(method=rows["model"] + " " + rows["variant"])
+
+
+def probe_study_variants(probe_study: pd.DataFrame) -> pd.DataFrame:
+    """The probe study's methods on its finer probes as trade-off rows named "<method> (probes <scale>x)" (those
+    on the default capture's probes are the methods' own, already in the timing table)."""
+    rows = probe_study[(probe_study["method"] != NOISE_FLOOR) & (probe_study["probe_scale"] > 1)]
+    named = rows["method"] + " (probes " + rows["probe_scale"].astype(int).astype(str) + "x)"
+    return rows.assign(method=named, **{f"heldout_{metric}": rows[metric] for metric in ACCURACY_METRICS})
 
 
 def tradeoff_table(timing: pd.DataFrame, heldout: pd.DataFrame, variants: list[pd.DataFrame] = ()) -> pd.DataFrame:
