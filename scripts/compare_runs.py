@@ -23,9 +23,9 @@ from pathlib import Path
 import yaml
 
 # Wall-clock time, and what is computed from it: times (*_ms, wall_s, samples_per_s), frame rates, time
-# ratios (*_vs_idw, *_vs_cnn1, *_vs_fp32), timing repeats (a timing stops after speed.max_timing_s) and the
-# speed-accuracy Pareto flag (its front is on total time).
-TIMED = re.compile(r"(_ms|_s|_vs_idw|_vs_cnn1|_vs_fp32)$|^(fps|repeats|pareto)$")
+# ratios (*_vs_idw, *_vs_cnn1, *_vs_fp32, *_vs_reproject), timing repeats (a timing stops after
+# speed.max_timing_s) and the speed-accuracy Pareto flag (its front is on total time).
+TIMED = re.compile(r"(_ms|_s|_vs_idw|_vs_cnn1|_vs_fp32|_vs_reproject)$|^(fps|repeats|pareto)$")
 # Rules that are no job: Snakemake's target rule has no action, so nothing is submitted for it.
 NO_JOB_RULES = {"all"}
 

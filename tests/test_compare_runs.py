@@ -43,13 +43,13 @@ def test_a_missing_table_or_row_is_a_difference(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["total_ms", "full_total_vs_idw", "total_vs_cnn1", "wall_s", "samples_per_s", "fps",
-                                  "pareto", "full_speedup_vs_fp32", "repeats"])
+                                  "pareto", "full_speedup_vs_fp32", "repeats", "full_total_vs_reproject"])
 def test_timed_names(name):
     assert compare_runs.TIMED.search(name)
 
 
 @pytest.mark.parametrize("name", ["mse", "heldout_mse", "mse_change_pct", "last_loss", "frames", "threads",
-                                  "ground_truth_noise", "samples", "points_better"])
+                                  "ground_truth_noise", "samples", "points_better", "mse_ratio_to_idw"])
 def test_measured_names_are_compared(name):
     assert not compare_runs.TIMED.search(name)
 

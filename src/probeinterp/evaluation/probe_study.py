@@ -66,7 +66,7 @@ def probe_study_rows(scene: Scene, methods: dict[tuple[int, str], object], heldo
 
     def means(frame: pd.DataFrame) -> dict:
         return {"points": len(frame), **{metric: float(frame[metric].mean()) for metric in TABLE_METRICS},
-                "mse_vs_idw": float(frame["mse"].mean() / base_mse)}
+                "mse_ratio_to_idw": float(frame["mse"].mean() / base_mse)}
 
     rows = []
     for (scale, name), method in methods.items():

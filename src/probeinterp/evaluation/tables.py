@@ -27,7 +27,7 @@ LAYOUTS: dict[str, Layout] = {
     "heldout": Layout(["metric", "method"], "scene", "mean"),
     "heldout_points": Layout(["scene", "point", "y"], "method", "mse"),
     "stack": Layout(["metric", "method"], "scene", "mean"),
-    "probe_study": Layout(["method", "probe_size"], "scene", "mse_vs_idw"),
+    "probe_study": Layout(["method", "probe_size"], "scene", "mse_ratio_to_idw"),
     "coverage": Layout("scene", "set", "share_outside"),
     "timing": Layout(["method", "variant", "map_size"], "scene", "total_ms"),
     "fps": Layout(["material", "method"], "scene", "fps"),
