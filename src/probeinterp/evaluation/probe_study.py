@@ -49,10 +49,11 @@ def probe_study_rows(scene: Scene, methods: dict[tuple[int, str], object], heldo
     ratio to IDW's on the scale-1 probes, and the time per call (input preparation to LDR image, every method
     timed in turns along `path`) as a ratio to reproject's on the scale-1 probes, at the map's size and at
     `full_height` (timing twins: the scene's own depth at that size times the probes' scale, `probe_geometry`)."""
-    lpips_metric = Lpips()
-    scores = {key: heldout_scores(scene, {key[1]: method}, heldout_dir, lpips_metric)
-              for key, method in methods.items()}
-    floor = heldout_scores(scene, {NOISE_FLOOR: RepeatRender(repeat_dir)}, heldout_dir, lpips_metric)
+    labels = {f"{name} x{scale}": (scale, name) for scale, name in methods}  # one pass over the points
+    scored = {label: methods[key] for label, key in labels.items()} | {NOISE_FLOOR: RepeatRender(repeat_dir)}
+    frame = heldout_scores(scene, scored, heldout_dir, Lpips())
+    scores = {key: frame[frame["method"] == label] for label, key in labels.items()}
+    floor = frame[frame["method"] == NOISE_FLOOR]
 
     def timed(methods: dict, count: int) -> dict:
         return dict(zip(methods, time_methods([(method, count) for method in methods.values()], path,

@@ -166,6 +166,11 @@ def study_capture(config: dict, setting: str) -> str | None:
     subsample = changes.get("grid_subsample", config["grid_subsample"])
     if (height, subsample) == (config["render"]["height"], config["grid_subsample"]):
         return None
+    return _capture_name(height, subsample)
+
+
+def _capture_name(height: int, subsample: int) -> str:
+    """A study capture's name, h<map height>_g<grid_subsample>, which study_capture_config reads back."""
     return f"h{height}_g{subsample}"
 
 
@@ -180,7 +185,7 @@ def study_captures(config: dict) -> list[str]:
 def probe_study_capture(config: dict, scale: int) -> str:
     """The study capture (study_capture_config) whose probes the probe study's `scale` reads: the map height
     times scale, at the default grid (which its probes do not depend on)."""
-    return f"h{scale * config['render']['height']}_g{config['grid_subsample']}"
+    return _capture_name(scale * config["render"]["height"], config["grid_subsample"])
 
 
 def study_capture_config(config: dict, capture: str) -> dict:
