@@ -9,6 +9,9 @@ from probeinterp.core.panorama import (
     latlong_to_direction,
     pixel_directions,
     read_exr,
+    LDR_TABLE_BITS,
+    ldr_formula,
+    ldr_table,
     to_ldr,
     write_exr,
 )
@@ -160,6 +163,46 @@ def test_ldr_maps_black_to_0_and_exposed_radiance_of_1_or_more_to_255(value, exp
 def test_ldr_saturates_exactly_at_exposed_radiance_1(exposure):
     assert to_ldr(np.array([2.0**-exposure]), exposure)[0] == 255  # exactly 1 after exposure
     assert to_ldr(np.array([0.99 * 2.0**-exposure]), exposure)[0] < 255  # srgb(0.99) * 255 = 253.9
+
+
+def codes_both_ways(bits: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """to_ldr and ldr_formula of the float32 values with these bit patterns (NaNs among them)."""
+    values = np.asarray(bits, dtype=np.uint64).astype(np.uint32).view(np.float32)
+    with np.errstate(invalid="ignore"):
+        return to_ldr(values), ldr_formula(values)
+
+
+def test_ldr_table_gives_the_formulas_codes_at_every_step_and_entry_edge():
+    """Where the table could be wrong: around each entry's first pattern and each code's first pattern
+    (the whole 2^32 patterns were checked once by a script: equal everywhere)."""
+    low_bits = 32 - LDR_TABLE_BITS
+    table = ldr_table()
+    entries = np.arange(1 << LDR_TABLE_BITS, dtype=np.uint64)
+    stepping = entries[(table & ((2 << low_bits) - 1)) < (1 << low_bits)]
+    assert 256 <= len(stepping) <= 257  # 255 codes' steps, +inf's to NaN, and a step that may fall on an edge
+    starts = np.concatenate([entries << low_bits,
+                             (stepping << low_bits) + (table[stepping] & ((1 << low_bits) - 1))])
+    near = (starts[:, None].astype(np.int64) + np.arange(-64, 65)).ravel()
+    fast, formula = codes_both_ways(near[(near >= 0) & (near < 2**32)])
+    np.testing.assert_array_equal(fast, formula)
+
+
+def test_ldr_table_gives_the_formulas_codes_on_random_patterns_and_specials():
+    rng = np.random.default_rng(7)
+    fast, formula = codes_both_ways(rng.integers(0, 2**32, 10**6, dtype=np.uint64))
+    np.testing.assert_array_equal(fast, formula)
+    specials = np.array([np.nan, -np.nan, np.inf, -np.inf, -0.0, 0.0, np.finfo(np.float32).tiny, 1e-45, -1e-45,
+                         np.nextafter(np.float32(1), np.float32(0)), 1.0, np.nextafter(np.float32(1), np.float32(2)),
+                         np.finfo(np.float32).max, -np.finfo(np.float32).max], dtype=np.float32)
+    np.testing.assert_array_equal(to_ldr(specials), ldr_formula(specials))
+    assert to_ldr(specials).tolist()[:4] == [0, 0, 255, 0]
+
+
+@pytest.mark.parametrize("exposure", [-7.25, 0.0, 3.5])
+def test_ldr_of_maps_keeps_their_shape_and_exposes_before_the_lookup(exposure):
+    hdr = np.random.default_rng(3).gamma(0.5, 2.0, (4, 8, 3))
+    np.testing.assert_array_equal(to_ldr(hdr, exposure), ldr_formula(hdr.astype(np.float32) * np.float32(2.0**exposure)))
+    assert to_ldr(hdr, exposure).shape == (4, 8, 3) and to_ldr(np.zeros((0, 3))).shape == (0, 3)
 
 
 def test_ldr_known_values():

@@ -5,6 +5,7 @@ left edge to -pi at the right; longitude 0 looks along +z and +pi/2 along +x.
 """
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path
 
@@ -139,17 +140,82 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1 / 2.4) - 0.055)
 
 
-def to_ldr(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
-    """The paper's LDR image: round(255 * clip(srgb(hdr * 2^exposure), 0, 1)) as uint8; NaN gives 0, +inf 255.
+def ldr_formula(scaled: np.ndarray) -> np.ndarray:
+    """round(255 * clip(srgb(x), 0, 1)) of exposed float32 radiance as uint8, computed in float32; NaN gives 0,
+    +inf 255. The definition of the paper's LDR encoding: to_ldr gives the same codes from a table.
 
-    Every method's maps, in metrics and in timing alike, go through this one conversion. It computes in
-    float32 (7x faster than float64 at 512 x 256), which moves a pixel by one level only where the float64
-    value lies within float32 rounding of a .5 tie (2 pixels of 393 216 in uniform random radiance).
-    """
-    scaled = np.asarray(hdr, dtype=np.float32) * np.float32(2.0**exposure)
+    Float32 moves a pixel by one level against float64 only where the float64 value lies within float32 rounding
+    of a .5 tie (2 pixels of 393 216 in uniform random radiance)."""
+    scaled = np.asarray(scaled, dtype=np.float32)
     # clipping before the encoding equals clipping after it: srgb is increasing and srgb(1) = 1
     scaled = np.clip(np.nan_to_num(scaled, nan=0.0, posinf=1.0), 0.0, 1.0)
     return np.round(255 * srgb_encode(scaled)).astype(np.uint8)
+
+
+# to_ldr's table has an entry per float32 bit pattern's top LDR_TABLE_BITS bits (sign, exponent, 7 mantissa
+# bits): 65 536 entries, 256 KiB, within a core's L2 cache. Each entry's range of radiance is narrower than an
+# 8-bit level there, everywhere in [0, 1], so the code steps at most once inside it.
+LDR_TABLE_BITS = 16
+_LOW_BITS = 32 - LDR_TABLE_BITS
+_NO_STEP = 1 << _LOW_BITS  # above every low part: the entry's code holds over all of its range
+# to_ldr converts this many values at a time through scratch arrays allocated once a call: with temporaries the
+# size of a whole 512 x 256 map, the same steps took 1.1 or 5.5 ms a call by the allocator's state (its page
+# faults), in chunks 0.8-0.9 ms.
+LDR_CHUNK = 1 << 16
+
+
+@functools.cache
+def ldr_table() -> np.ndarray:
+    """(2^LDR_TABLE_BITS,) uint32: for the float32 bit patterns whose top bits are an entry's index, the code
+    ldr_formula gives the first of them, shifted up by _LOW_BITS + 1, and the low bits of the first pattern of
+    the next code (_NO_STEP where the code holds over the whole entry). Found by bisection on ldr_formula itself,
+    so that to_ldr gives its codes exactly (checked on all 2^32 patterns once, tests/test_panorama.py near every
+    step). The one step down is the +inf entry's, from 255 to its NaNs' 0, which to_ldr's uint8 wraps."""
+    first = np.arange(1 << LDR_TABLE_BITS, dtype=np.uint64) << _LOW_BITS
+    last = first + _NO_STEP - 1
+    with np.errstate(invalid="ignore"):
+        def code(bits: np.ndarray) -> np.ndarray:
+            return ldr_formula(bits.astype(np.uint32).view(np.float32))
+        start, end = code(first), code(last)
+        steps = np.flatnonzero(start != end)
+        if ((end[steps] - start[steps]) != 1).any():  # uint8: 0 - 255 is 1
+            raise RuntimeError("ldr_table: an entry's code steps by more than one level")
+        below, above = first[steps], last[steps]  # bisection: the first pattern of the next code lies in (below, above]
+        while (above - below > 1).any():
+            middle = (below + above) // 2
+            moved = code(middle) != start[steps]
+            below, above = np.where(moved, below, middle), np.where(moved, middle, above)
+    step_at = np.full(len(first), _NO_STEP, dtype=np.uint32)
+    step_at[steps] = (above - first[steps]).astype(np.uint32)
+    return (start.astype(np.uint32) << (_LOW_BITS + 1)) | step_at
+
+
+def to_ldr(hdr: np.ndarray, exposure: float = 0.0) -> np.ndarray:
+    """The paper's LDR image: round(255 * clip(srgb(hdr * 2^exposure), 0, 1)) as uint8; NaN gives 0, +inf 255.
+
+    Every method's maps, in metrics and in timing alike, go through this one conversion: the codes of
+    ldr_formula, looked up in ldr_table by the exposed radiance's bit pattern, LDR_CHUNK values at a time.
+    """
+    hdr = np.asarray(hdr, dtype=np.float32)
+    flat = hdr.reshape(-1)
+    ldr = np.empty(flat.shape, np.uint8)
+    size = min(LDR_CHUNK, len(flat))
+    scaled, entry, step_at, steps = (np.empty(size, dtype) for dtype in (np.float32, np.uint32, np.uint32, bool))
+    table, scale = ldr_table(), np.float32(2.0**exposure)
+    for start in range(0, len(flat), LDR_CHUNK):
+        n = min(LDR_CHUNK, len(flat) - start)
+        value, code, step, up = scaled[:n], entry[:n], step_at[:n], steps[:n]
+        bits = value.view(np.uint32)
+        np.multiply(flat[start:start + n], scale, out=value)
+        np.right_shift(bits, _LOW_BITS, out=code)
+        np.take(table, code, out=code, mode="clip")  # in place: each entry replaces its own index
+        np.bitwise_and(bits, _NO_STEP - 1, out=bits)
+        np.bitwise_and(code, 2 * _NO_STEP - 1, out=step)
+        np.greater_equal(bits, step, out=up)
+        np.right_shift(code, _LOW_BITS + 1, out=code)
+        np.add(code, up, out=code)
+        ldr[start:start + n] = code  # to uint8: +inf's entry steps from 255 to 256, its NaNs' 0
+    return ldr.reshape(hdr.shape)
 
 
 def signed_error(test_ldr: np.ndarray, truth_ldr: np.ndarray) -> np.ndarray:
