@@ -199,13 +199,13 @@ class _NoisyRenderer:
 
 
 def test_render_noise_is_taken_out_of_the_ground_truth_frame_change():
-    from probeinterp.evaluation.render_loop import denoised, noise_change
+    from probeinterp.evaluation.render_loop import denoised, render_again, render_noise
     from probeinterp.methods.realtime import RealtimeProbe
     probe = RealtimeProbe(_NoisyRenderer())
     path = np.stack([np.arange(12.0), np.zeros(12), np.zeros(12)], axis=1)
     maps = [probe.to_image(probe.run(p), 0.0) for p in path]
     raw = frame_changes(maps)
-    noise = noise_change(probe, path[::3], 0.0)
+    noise = render_noise(maps[::3], render_again(probe, path, 0.0)[::3])
     assert noise == pytest.approx(5 * np.sqrt(2), rel=0.05)  # two independent renders of one position
     assert raw.mean() == pytest.approx(np.sqrt(2**2 + 50), rel=0.05)  # signal and noise in quadrature
     assert denoised(raw, noise).mean() == pytest.approx(2.0, rel=0.25)  # the 2 levels a frame that are real
@@ -239,6 +239,24 @@ def test_smoothness_scores_only_the_changes_between_frames_clear_of_objects():
         row = next(r for r in rows if r["method"] == "jumps")
         assert row["changes_inside_objects"] == 3 and np.isnan(changes["jumps"][4:7]).all()
         assert (row["max_excess"] > 50) == charged, row
+
+
+def test_smoothness_has_a_noise_floor_row_from_a_second_render_of_the_truth():
+    """The truth rendered again along the path, scored like a method: its changes denoised as the truth's are,
+    noise alone moves its excess by about a level here (a real change of 2 levels a frame under noise of 7), far
+    below a real jump and below the 5.4 its raw changes would show; the truth's own excess is 0, and the floor
+    is a table row, not a curve of the figure."""
+    from probeinterp.core.names import NOISE_FLOOR
+    from probeinterp.evaluation.render_loop import measure
+    from probeinterp.methods.realtime import RealtimeProbe
+    path = np.stack([np.arange(12.0), np.zeros(12), np.zeros(12)], axis=1)
+    _, rows, changes, _, _ = measure("s", {}, RealtimeProbe(_NoisyRenderer()), path, 0.0, 17)
+    by_method = {row["method"]: row for row in rows}
+    assert set(by_method) == {"realtime_probe", NOISE_FLOOR} and NOISE_FLOOR not in changes
+    assert by_method["realtime_probe"]["max_excess"] == 0
+    floor = by_method[NOISE_FLOOR]
+    assert floor["ground_truth_noise"] == pytest.approx(5 * np.sqrt(2), rel=0.05)
+    assert 0 < floor["max_excess"] < 4 and abs(floor["mean_excess"]) < 1, floor
 
 
 def test_repeat_render_is_found_by_position_and_a_missing_one_is_named(tmp_path):

@@ -383,3 +383,4 @@ def test_the_warp_benchmark_times_reproject_beside_idw_on_a_scenes_probes(tmp_pa
     rows = warp_times(tmp_path / "room", [32, 64], repeats=2)
     assert [row["map_size"] for row in rows] == ["64x32", "128x64"]
     assert all(row["reproject_ms"] > 0 and row["idw_ms"] > 0 and row["reproject_vs_idw"] > 0 for row in rows)
+    assert all(row["casts_ms"] > 0 and row["casts_vs_idw"] == row["casts_ms"] / row["idw_ms"] for row in rows)

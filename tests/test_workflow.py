@@ -129,7 +129,9 @@ def test_render_loop_tables(mini_results):
     smoothness = pd.read_csv(mini_results / "tables" / "smoothness.csv")
     assert (smoothness["ground_truth_noise"] > 0).all()
     assert (smoothness["ground_truth_mean_change"] <= smoothness["ground_truth_raw_mean_change"]).all()
-    assert len(smoothness) == N * (len(METHODS) + 1)
+    assert len(smoothness) == N * (len(METHODS) + 2)  # the methods, the truth and its noise floor
+    floor = smoothness[smoothness["method"] == "noise_floor"]
+    assert len(floor) == N and floor["max_excess"].notna().all()
 
 
 @pytest.mark.smoke

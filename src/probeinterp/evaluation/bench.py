@@ -142,11 +142,36 @@ def inference_main(argv: list[str] | None = None) -> None:
               ", ".join(f"{name} {ms:.1f} ms (x{base / ms:.2f})" for name, ms in times.items()))
 
 
+class WarpCasts:
+    """`reproject`'s ray casts alone (reproject.cast_probes), timed as a method is: a call's floor on this
+    machine, what no blend or conversion adds to. Its 'image' is nothing."""
+
+    name = "casts"
+
+    def __init__(self, reprojection):
+        self.reprojection = reprojection
+        self.map_height = reprojection.map_height
+
+    def prepare(self, position):
+        return self.reprojection.prepare(position)
+
+    def run(self, prepared) -> None:
+        from ..methods.reproject import cast_probes
+        from ..scene.backend import mitsuba
+        probes, weights, position = prepared
+        geometry = self.reprojection.geometry
+        cast_probes(geometry, probes, weights, geometry.relative(position))
+        mitsuba()[1].sync_thread()  # the casts run asynchronously: their end
+
+    def to_image(self, output, exposure: float) -> None:
+        return None
+
+
 def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[dict]:
-    """Total ms a call (input preparation to LDR image, evaluation.timing.time_methods) of `reproject`, the
-    IDW blend and, where the scene has a trained models/cnn1.pt, the optimised CNN1, at each map height
-    (timing twins away from the captured size), along a path through every simplex's centroid, timed in turns
-    (evaluation.timing.time_methods); with the ratios to IDW and CNN1."""
+    """Total ms a call (input preparation to LDR image, evaluation.timing.time_methods) of `reproject`, its ray
+    casts alone (WarpCasts), the IDW blend and, where the scene has a trained models/cnn1.pt, the optimised
+    CNN1, at each map height (timing twins away from the captured size), along a path through every simplex's
+    centroid, timed in turns (evaluation.timing.time_methods); with the ratios to IDW and CNN1."""
     from ..methods.cnn import CNNMethod
     from ..methods.probes import ProbeBlend
     from ..methods.reproject import Reprojection
@@ -167,10 +192,11 @@ def warp_times(scene_dir: str | Path, heights: list[int], repeats: int) -> list[
     for height in heights:
         twins = {name: method if method.map_height == height else timing_twin(method, height)
                  for name, method in methods.items()}
+        twins[WarpCasts.name] = WarpCasts(twins[REPROJECT])
         times = dict(zip(twins, (t["total_ms"] for t in time_methods([(twin, repeats) for twin in twins.values()],
                                                                       path, exposure))))
         rows.append({"scene": scene_dir.name, "map_size": f"{2 * height}x{height}", **{f"{k}_ms": v for k, v in times.items()},
-                     "reproject_vs_idw": times[REPROJECT] / times[IDW],
+                     "reproject_vs_idw": times[REPROJECT] / times[IDW], "casts_vs_idw": times[WarpCasts.name] / times[IDW],
                      **({f"reproject_vs_{cnn}": times[REPROJECT] / times[cnn]} if cnn in times else {})})
     return rows
 

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from ..core.names import NOISE_FLOOR
 from ..core.panorama import direction_to_pixel, to_ldr
 from ..engine.prefilter import DEFAULT_SAMPLES, prefilter_ggx, sample_chain
 from ..methods.realtime import RealtimeProbe
@@ -114,17 +115,20 @@ def frame_changes(maps: list[np.ndarray]) -> np.ndarray:
     return np.sqrt(np.square(np.diff(stack, axis=0)).mean(axis=(1, 2, 3)))
 
 
-def noise_change(realtime: RealtimeProbe, positions: np.ndarray, exposure: float, rendered=None) -> float:
-    """The RMS LDR change between two independent renders of the same position, over `positions`: what
-    path-tracing noise alone adds to a frame-to-frame change of the ground truth (in quadrature).
-    `rendered`: LDR maps already rendered at `positions` (the loop's own frames, independent seeds), each
-    then paired with one new render instead of two."""
-    def render(p, seed):
-        return realtime.to_image(realtime.run(p, seed=seed), exposure).astype(np.float32)
-    squares = [np.square((rendered[k].astype(np.float32) if rendered is not None else render(p, 2**20 + 2 * k))
-                         - render(p, 2**20 + 2 * k + 1)).mean()
-               for k, p in enumerate(positions)]
-    return float(np.sqrt(np.mean(squares)))
+def render_noise(first: list[np.ndarray], second: list[np.ndarray]) -> float:
+    """The RMS LDR difference between two independent renders of the same positions (LDR maps, paired): what
+    path-tracing noise alone adds to a frame-to-frame change of the ground truth (in quadrature)."""
+    return float(np.sqrt(np.mean([np.square(a.astype(np.float32) - b.astype(np.float32)).mean()
+                                  for a, b in zip(first, second)])))
+
+
+SECOND_RENDER_SEED = 2**20  # the second truth's first seed (render_again)
+
+
+def render_again(realtime: RealtimeProbe, path: np.ndarray, exposure: float) -> list[np.ndarray]:
+    """The real-time probe's LDR maps along `path` once more, with seeds its loop never uses (its frames count
+    up from 1, SECOND_RENDER_SEED is far above them): a second ground truth, independent of the first."""
+    return [realtime.to_image(realtime.run(p, seed=SECOND_RENDER_SEED + k), exposure) for k, p in enumerate(path)]
 
 
 def _unscored_nan(scored_values: np.ndarray, scored: np.ndarray) -> np.ndarray:
@@ -140,7 +144,7 @@ def denoised(change: np.ndarray, noise: float) -> np.ndarray:
 
 
 def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.ndarray, exposure: float,
-            frame_size: int, rough: dict | None = None, strip_frames: int = 6, noise_positions: int = 8,
+            frame_size: int, rough: dict | None = None, strip_frames: int = 6,
             saved_frames: int = 24, free: np.ndarray | None = None):
     """Run the loop for the real-time probe and every method, then (with `rough` = {roughness, frames,
     chain_roughness, samples}) the rough-sphere loop over `frames` positions evenly spaced along `path`.
@@ -148,8 +152,10 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     Returns (fps rows, smoothness rows, per-frame map change by method, strip of frames with one row per
     method and loop, the mirror loop's frames by method as uint8 (frames, size, size, 3): `saved_frames` of
     them evenly spaced, or all where the loop has fewer). The real-time probe's renders are the ground truth
-    that smoothness is measured against, with their noise (measured at `noise_positions` positions of the
-    path) taken out; its first one is the background of every frame. `free` (one bool per path position)
+    that smoothness is measured against, with their noise taken out; its first one is the background of every
+    frame. The truth is rendered along the path a second time, with other seeds: the two renders of each
+    position measure the noise, and the second, scored like a method (its changes' noise taken out as the
+    truth's are), is the `noise_floor` row, how far noise alone moves a row's excess. `free` (one bool per path position)
     marks where the sphere is clear of the scene's objects: a straight path between the points may pass
     through one, where the truth is the object's inside, so smoothness scores only the changes between two
     free positions (the rows count the others; they are NaN in the per-frame changes).
@@ -162,19 +168,24 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
             for name, method in [(realtime.name, realtime), *methods.items()]}
     free = np.ones(len(path), dtype=bool) if free is None else np.asarray(free, dtype=bool)
     scored = free[:-1] & free[1:]
-    free_frames = np.flatnonzero(free)
-    at = free_frames[np.linspace(0, len(free_frames) - 1, noise_positions).round().astype(int)]
-    noise = noise_change(realtime, path[at], exposure, [runs[realtime.name][1][k] for k in at])
-    raw_truth = frame_changes(runs[realtime.name][1])[scored]
+    truth = runs[realtime.name][1]
+    second_truth = render_again(realtime, path, exposure)
+    noise = render_noise([truth[k] for k in np.flatnonzero(free)], [second_truth[k] for k in np.flatnonzero(free)])
+    raw_truth = frame_changes(truth)[scored]
     truth_change = denoised(raw_truth, noise)
     fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": _unscored_nan(truth_change, scored)}
     map_size = f"{background.shape[1]}x{background.shape[0]}"
-    for name, (fps, maps, _) in runs.items():
-        change = frame_changes(maps)[scored]
-        excess = (truth_change if name == realtime.name else change) - truth_change
-        changes[name] = _unscored_nan(change, scored)
+    for name, (fps, _, _) in runs.items():
         fps_rows.append({"scene": scene_name, "method": name, "material": "mirror", "fps": fps, "frames": len(path),
                          "map_size": map_size, "frame_size": f"{frame_size}x{frame_size}"})
+    # the truth's own excess is 0 by definition; the second render's, denoised as the truth is, is what noise leaves
+    seen = {name: maps for name, (_, maps, _) in runs.items()} | {NOISE_FLOOR: second_truth}
+    for name, maps in seen.items():
+        change = frame_changes(maps)[scored]
+        if name != NOISE_FLOOR:  # the figure's curves: the methods' and the truth's
+            changes[name] = _unscored_nan(change, scored)
+        compared = {realtime.name: truth_change, NOISE_FLOOR: denoised(change, noise)}.get(name, change)
+        excess = compared - truth_change
         smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
                             "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),

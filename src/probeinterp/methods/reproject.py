@@ -521,7 +521,7 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
     mi, dr = mitsuba()
     query = dr.opaque(mi.Point3f, geometry.relative(position))
     arrays = geometry.probe_arrays
-    hits = [geometry.view(int(k)).caster.trace(query) if w > 0 else SKIPPED for k, w in zip(probes, weights)]
+    hits = cast_probes(geometry, probes, weights, query)
     if geometry.frozen_warp is None:
         geometry.frozen_warp = dr.freeze(blend_casts)
     values = geometry.frozen_warp(arrays.values, hits, [arrays.offsets[int(k)] for k in probes],
@@ -531,6 +531,13 @@ def warp(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, posit
 
 
 SKIPPED = "skipped"  # a probe of weight 0's place among the casts: not cast
+
+
+def cast_probes(geometry: ProbeGeometry, probes: np.ndarray, weights: np.ndarray, query) -> list:
+    """Each probe's preliminary hits of the query's rays (MeshCaster.trace, evaluated; SKIPPED where its
+    weight is 0): the warp's ray casts, the part of a call whose cost is Embree's per ray. `query`: a point
+    relative to the geometry's origin (ProbeGeometry.relative), or an opaque Point3f of it."""
+    return [geometry.view(int(k)).caster.trace(query) if w > 0 else SKIPPED for k, w in zip(probes, weights)]
 
 
 def blend_casts(arrays: dict, hits: list, offsets: list, lanes: dict | None, query, weights: list, height: int,
