@@ -43,6 +43,15 @@ def test_blends_are_convex_combinations(blends):
         assert 0.1 <= value.min() and value.max() <= 1.0
 
 
+def test_a_blend_is_the_weighted_sum_of_its_probes_in_float32_and_leaves_them_untouched():
+    maps = np.random.default_rng(0).uniform(0, 50, (4, 8, 16, 3)).astype(np.float32)
+    blend = ProbeBlend("idw", maps.copy(), Triangulation.build(PROBES))
+    indices, weights = np.array([3, 0, 2]), np.array([0.5, 0.3, 0.2])
+    result = blend.run((indices, weights))
+    assert result.dtype == np.float32 and (blend.probe_maps == maps).all()
+    np.testing.assert_allclose(result, np.einsum("k,k...->...", weights, maps[indices].astype(np.float64)), rtol=1e-6)
+
+
 def test_trained_cnn_loads_with_everything_it_needs(dataset, tmp_path):
     for name in ("cnn1", "cnn2"):
         train(name, dataset, tmp_path / f"{name}.pt", width=8, fc_out=64, batch_size=5, epochs=2, lr=1e-3,

@@ -44,8 +44,14 @@ class ProbeBlend(HdrMethod):
         return self.WEIGHTS[self.name](self.triangulation, self.triangulation.coordinates(position))
 
     def run(self, prepared: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        """The blend of linear HDR radiance: sum_i w_i * probe_i."""
+        """The blend of linear HDR radiance: sum_i w_i * probe_i, in float32, added up map by map. Not as a BLAS
+        product (np.tensordot): OpenBLAS's threads spin on both cores for a while after each call, and the
+        timing and the render loop run another method next (at 512 x 256, in turns with this blend, the warp
+        took 1.5 x and CNN1 1.6 x its time alone; the blend itself 1.00 ms against 0.65)."""
         indices, weights = prepared
         if len(indices) == 1:
             return self.probe_maps[indices[0]]
-        return np.tensordot(weights.astype(np.float32), self.probe_maps[indices], axes=1)
+        blend = self.probe_maps[indices[0]] * np.float32(weights[0])
+        for index, weight in zip(indices[1:], weights[1:]):
+            blend += self.probe_maps[index] * np.float32(weight)
+        return blend
