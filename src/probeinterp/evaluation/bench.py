@@ -149,19 +149,19 @@ class WarpCasts:
     name = "casts"
 
     def __init__(self, reprojection):
-        self.reprojection = reprojection
-        self.map_height = reprojection.map_height
+        from ..methods.reproject import cast_probes
+        from ..scene.backend import mitsuba
+        self.reprojection, self.map_height = reprojection, reprojection.map_height
+        self._cast, self._dr = cast_probes, mitsuba()[1]  # resolved once, off the timed calls
 
     def prepare(self, position):
         return self.reprojection.prepare(position)
 
     def run(self, prepared) -> None:
-        from ..methods.reproject import cast_probes
-        from ..scene.backend import mitsuba
         probes, weights, position = prepared
         geometry = self.reprojection.geometry
-        cast_probes(geometry, probes, weights, geometry.relative(position))
-        mitsuba()[1].sync_thread()  # the casts run asynchronously: their end
+        self._cast(geometry, probes, weights, geometry.relative(position))
+        self._dr.sync_thread()  # the casts run asynchronously: their end
 
     def to_image(self, output, exposure: float) -> None:
         return None

@@ -170,7 +170,8 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     scored = free[:-1] & free[1:]
     truth = runs[realtime.name][1]
     second_truth = render_again(realtime, path, exposure)
-    noise = render_noise([truth[k] for k in np.flatnonzero(free)], [second_truth[k] for k in np.flatnonzero(free)])
+    free_frames = np.flatnonzero(free)
+    noise = render_noise([truth[k] for k in free_frames], [second_truth[k] for k in free_frames])
     raw_truth = frame_changes(truth)[scored]
     truth_change = denoised(raw_truth, noise)
     fps_rows, smooth_rows, changes = [], [], {f"{realtime.name} (noise removed)": _unscored_nan(truth_change, scored)}
@@ -178,14 +179,17 @@ def measure(scene_name: str, methods: dict, realtime: RealtimeProbe, path: np.nd
     for name, (fps, _, _) in runs.items():
         fps_rows.append({"scene": scene_name, "method": name, "material": "mirror", "fps": fps, "frames": len(path),
                          "map_size": map_size, "frame_size": f"{frame_size}x{frame_size}"})
-    # the truth's own excess is 0 by definition; the second render's, denoised as the truth is, is what noise leaves
     seen = {name: maps for name, (_, maps, _) in runs.items()} | {NOISE_FLOOR: second_truth}
     for name, maps in seen.items():
         change = frame_changes(maps)[scored]
+        if name == realtime.name:  # the truth against itself: no excess, by definition
+            excess = np.zeros_like(truth_change)
+        elif name == NOISE_FLOOR:  # the second render, denoised as the truth is: what noise alone leaves
+            excess = denoised(change, noise) - truth_change
+        else:
+            excess = change - truth_change
         if name != NOISE_FLOOR:  # the figure's curves: the methods' and the truth's
             changes[name] = _unscored_nan(change, scored)
-        compared = {realtime.name: truth_change, NOISE_FLOOR: denoised(change, noise)}.get(name, change)
-        excess = compared - truth_change
         smooth_rows.append({"scene": scene_name, "method": name, "mean_change": float(change.mean()),
                             "max_change": float(change.max()), "mean_excess": float(excess.mean()),
                             "max_excess": float(excess.max()), "ground_truth_mean_change": float(truth_change.mean()),
